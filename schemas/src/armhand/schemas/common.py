@@ -1,0 +1,78 @@
+"""Pieces every message shares: the schema version, the publication stamp, error codes,
+refusals and the numeric field types.
+
+Matrices travel as lists of rows. Shapes are checked by the decoder (``Meta`` lengths), and
+finiteness by ``__post_init__`` so the error names the field and says what is accepted.
+"""
+
+from __future__ import annotations
+
+from typing import Annotated, Literal
+
+import msgspec
+from msgspec import Meta
+
+SCHEMA_VERSION = 1
+
+ErrorCode = Literal[
+    "bad_request",
+    "out_of_range",
+    "unreachable",
+    "busy",
+    "not_ready",
+    "device_error",
+    "timeout",
+    "forbidden",
+    "internal",
+]
+ERROR_CODES: tuple[str, ...] = ErrorCode.__args__  # type: ignore[attr-defined]
+
+Mode = Literal["now", "wait"]
+
+Vec6 = Annotated[list[float], Meta(min_length=6, max_length=6, description="6 numbers")]
+Row4 = Annotated[list[float], Meta(min_length=4, max_length=4)]
+Mat4 = Annotated[list[Row4], Meta(min_length=4, max_length=4, description="4x4 homogeneous transform, list of rows")]
+Row5 = Annotated[list[float], Meta(min_length=5, max_length=5)]
+Mat5x5 = Annotated[list[Row5], Meta(min_length=5, max_length=5)]
+OptRow5 = Annotated[list[float | None], Meta(min_length=5, max_length=5)]
+HandJoints = Annotated[
+    list[OptRow5],
+    Meta(min_length=4, max_length=4, description="4x5 joint matrix: rows q1..q4, columns fingers 1..5 (deg)"),
+]
+Flag = Annotated[int, Meta(ge=0, le=7, description="posture flag FL1, 0..7")]
+
+# A position target: a variable name ("P1", "P1*P3", "P_CURR"), a MELFA vector
+# [x, y, z, a, b, c] or a 4x4 matrix. msgspec allows one array type per union, so the
+# vector/matrix distinction is made in checks.position_target.
+PositionTarget = str | list[float | list[float]]
+
+
+class Message(msgspec.Struct, kw_only=True, forbid_unknown_fields=False):
+    """Base of every publication: stamped by the publisher, not by the author."""
+
+    v: int = SCHEMA_VERSION
+    seq: int = 0
+    run: str = ""
+    t: float = 0.0
+
+
+class Reply(msgspec.Struct, kw_only=True):
+    """Base of every successful command reply (sent with ``reply``)."""
+
+    ok: bool = True
+
+
+class Refusal(msgspec.Struct, kw_only=True):
+    """A refused command (sent with ``reply_err``). Nothing moved."""
+
+    ok: bool = False
+    code: ErrorCode
+    message: str
+
+
+class Command(msgspec.Struct, kw_only=True, forbid_unknown_fields=True, tag_field="op"):
+    """Base of every command. Unknown fields are refused so a typo never goes unnoticed."""
+
+
+class Request(msgspec.Struct, kw_only=True, forbid_unknown_fields=True):
+    """Base of an untagged query body (kinematics)."""

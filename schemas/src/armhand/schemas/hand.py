@@ -1,0 +1,87 @@
+"""Hand messages (system.md section 5): HandState, HandCommand and replies."""
+
+from __future__ import annotations
+
+from typing import Annotated
+
+import msgspec
+from msgspec import Meta
+
+from armhand.schemas import checks
+from armhand.schemas.arm import Acquire, Release, TimeoutS
+from armhand.schemas.common import Command, HandJoints, Message, Mode, Reply
+
+DurationMs = Annotated[int, Meta(ge=0, le=65535, description="move duration, ms (SSC-32 T, up to 65535)")]
+Channel = Annotated[str, Meta(pattern=r"^([0-9]|[12][0-9]|3[01])$", description="SSC-32 channel 0..31, as a string key")]
+Pulse = Annotated[int, Meta(ge=500, le=2500, description="pulse width, us, 500..2500")]
+
+
+def _nan_grid() -> list[list[float]]:
+    return [[float("nan")] * 5 for _ in range(4)]
+
+
+class HandState(Message, kw_only=True):
+    connected: bool = False
+    moving: bool = False
+    q: list[list[float]] = msgspec.field(default_factory=_nan_grid)
+    pw: dict[str, int] = msgspec.field(default_factory=dict)
+
+
+class Move(Command, tag="move"):
+    q: HandJoints
+    ms: DurationMs | None = None
+    clamp: bool = False
+    mode: Mode | None = None
+
+    def __post_init__(self) -> None:
+        # NaN and nil both mean "leave that joint"; only infinities are wrong here.
+        checks.finite("q", self.q, allow_none=True)
+
+
+class MovePulses(Command, tag="move_pulses"):
+    pw: Annotated[dict[Channel, Pulse], Meta(min_length=1, max_length=32)]
+    ms: DurationMs = 1000
+
+
+class HandStop(Command, tag="stop"):
+    pass
+
+
+class HandWaitStop(Command, tag="wait_stop"):
+    timeout_s: TimeoutS = 60.0
+
+
+class HandGetState(Command, tag="get_state"):
+    pass
+
+
+class HandLimits(Command, tag="limits"):
+    """Extension: the usable range of every joint (mechanical ∩ 500..2500 µs ∩ servo range)."""
+
+
+HAND_COMMANDS = (Move, MovePulses, HandStop, HandWaitStop, HandGetState, HandLimits, Acquire, Release)
+HandCommand = Move | MovePulses | HandStop | HandWaitStop | HandGetState | HandLimits | Acquire | Release
+
+
+class Clamped(msgspec.Struct, kw_only=True):
+    finger: int
+    joint: int
+    asked: float
+    used: float
+
+
+class HandMoveReply(Reply, kw_only=True):
+    clamped: list[Clamped] = msgspec.field(default_factory=list)
+    ms: int = 0
+
+
+class HandStateReply(Reply, kw_only=True):
+    connected: bool
+    moving: bool
+    q: list[list[float]]
+    pw: dict[str, int]
+
+
+class HandLimitsReply(Reply, kw_only=True):
+    lo: list[list[float]]
+    hi: list[list[float]]

@@ -1,0 +1,223 @@
+"""One Zenoh session per process, bridged into asyncio.
+
+Zenoh's Python API is synchronous and its callbacks run on Zenoh's threads. Everything
+here hands work to the event loop with ``call_soon_threadsafe`` and never blocks a Zenoh
+thread. Queryables run a coroutine per query and send exactly one reply, whatever the
+handler does: ``reply`` for a result, ``reply_err`` for a refusal, ``internal`` (with the
+traceback logged) when the handler raises."""
+
+from __future__ import annotations
+
+import asyncio
+import secrets
+from collections.abc import Awaitable, Callable
+from typing import Any
+
+import msgspec
+import zenoh
+
+from armhand.runtime.errors import NoService, Refused, RequestTimeout
+from armhand.runtime.logs import EventLog
+from armhand.runtime.publisher import StampedPublisher
+from armhand.schemas import DEFAULT_MAX_PAYLOAD, BadRequest, KeySpace, decode, encode, refusal
+from armhand.schemas.common import Refusal
+
+Handler = Callable[[Any], Awaitable[Any]]
+SampleHandler = Callable[[str, bytes], None]
+AliveHandler = Callable[[str, bool], None]
+
+_REFUSAL = msgspec.msgpack.Decoder(Refusal)
+
+
+class Node:
+    """A process's Zenoh session plus the asyncio bridge to it."""
+
+    def __init__(self, session: zenoh.Session, keys: KeySpace, name: str, loop: asyncio.AbstractEventLoop) -> None:
+        self.session = session
+        self.keys = keys
+        self.name = name
+        self.run_id = secrets.token_hex(6)
+        self.log = EventLog(name)
+        self._loop = loop
+        self._declared: list[Any] = []
+        self._in_flight: set[asyncio.Task] = set()
+        self._closed = False
+
+    @classmethod
+    async def open(cls, config: zenoh.Config, keys: KeySpace, name: str) -> Node:
+        loop = asyncio.get_running_loop()
+        session = await loop.run_in_executor(None, zenoh.open, config)
+        return cls(session, keys, name, loop)
+
+    # -- outgoing -----------------------------------------------------------------------
+
+    def publisher(self, key: str, *, reliable: bool = False) -> StampedPublisher:
+        publisher = StampedPublisher(self.session, key, self.run_id, reliable=reliable)
+        self._declared.append(publisher)
+        return publisher
+
+    def declare_alive(self, service: str | None = None) -> zenoh.LivelinessToken:
+        token = self.session.liveliness().declare_token(self.keys.alive(service or self.name))
+        self._declared.append(token)
+        return token
+
+    def declare_token(self, key: str) -> zenoh.LivelinessToken:
+        token = self.session.liveliness().declare_token(key)
+        self._declared.append(token)
+        return token
+
+    async def request(self, key: str, body: Any, timeout: float = 10.0) -> bytes:
+        """Query `key` and return the ok reply's payload.
+
+        Raises NoService when nothing serves the key, Refused for a reply_err carrying a
+        refusal, RequestTimeout when the service does not answer in time."""
+        payload = body if isinstance(body, bytes | bytearray) else encode(body)
+        future: asyncio.Future = self._loop.create_future()
+
+        def settle(kind: str, data: bytes | None) -> None:
+            if future.done():
+                return
+            if kind == "ok":
+                future.set_result(data)
+            elif kind == "err":
+                try:
+                    refused = _REFUSAL.decode(data or b"")
+                    future.set_exception(Refused(refused.code, refused.message))
+                except (msgspec.DecodeError, msgspec.ValidationError, ValueError):
+                    # Zenoh's own query timeout comes as a reply error with a plain text payload.
+                    future.set_exception(RequestTimeout(f"{key}: no answer within {timeout} s ({(data or b'').decode(errors='replace')})"))
+            else:
+                future.set_exception(NoService(f"nothing serves {key}; is that service running and reachable?"))
+
+        def on_reply(reply: zenoh.Reply) -> None:  # Zenoh thread
+            sample = reply.ok
+            if sample is not None:
+                args = ("ok", sample.payload.to_bytes())
+            else:
+                args = ("err", reply.err.payload.to_bytes())
+            self._call_soon(settle, *args)
+
+        def on_done() -> None:  # Zenoh thread: the query is finished
+            self._call_soon(settle, "none", None)
+
+        self.session.get(
+            key,
+            zenoh.handlers.Callback(on_reply, on_done),
+            payload=payload,
+            timeout=timeout,
+            consolidation=zenoh.ConsolidationMode.NONE,
+        )
+        try:
+            return await asyncio.wait_for(future, timeout + 1.0)
+        except TimeoutError:
+            raise RequestTimeout(f"{key}: no answer within {timeout} s") from None
+
+    # -- incoming -----------------------------------------------------------------------
+
+    def serve(
+        self,
+        key: str,
+        handler: Handler,
+        kind: Any,
+        *,
+        ops: tuple[str, ...] = (),
+        max_bytes: int = DEFAULT_MAX_PAYLOAD,
+    ) -> zenoh.Queryable:
+        """Declare a queryable; `handler(command)` is awaited on the event loop."""
+
+        def on_query(query: zenoh.Query) -> None:  # Zenoh thread
+            payload = query.payload.to_bytes() if query.payload is not None else None
+            if not self._call_soon(self._start_answer, query, payload, handler, kind, ops, max_bytes):
+                query.reply_err(refusal("not_ready", f"{self.name} is shutting down"))
+                query.drop()
+
+        queryable = self.session.declare_queryable(key, zenoh.handlers.Callback(on_query), complete=True)
+        self._declared.append(queryable)
+        return queryable
+
+    def _start_answer(self, query, payload, handler, kind, ops, max_bytes) -> None:
+        task = self._loop.create_task(self._answer(query, payload, handler, kind, ops, max_bytes))
+        self._in_flight.add(task)
+        task.add_done_callback(self._in_flight.discard)
+
+    async def _answer(self, query, payload, handler, kind, ops, max_bytes) -> None:
+        try:
+            command = decode(payload, kind, max_bytes=max_bytes, ops=ops)
+            result = await handler(command)
+            ok, body = True, encode(_with_ok(result))
+        except BadRequest as error:
+            ok, body = False, refusal("bad_request", str(error))
+        except Refused as error:
+            ok, body = False, refusal(error.code, error.message)
+        except asyncio.CancelledError:
+            ok, body = False, refusal("not_ready", f"{self.name} is shutting down")
+        except Exception as error:  # a service never dies on input: answer and log
+            self.log.error("handler_failed", exc_info=True, key=str(query.key_expr))
+            ok, body = False, refusal("internal", f"internal error in {self.name}: {type(error).__name__}: {error}")
+        try:
+            if ok:
+                query.reply(query.key_expr, body)
+            else:
+                query.reply_err(body)
+        finally:
+            query.drop()
+
+    def subscribe(self, key: str, handler: SampleHandler) -> zenoh.Subscriber:
+        """`handler(key, payload)` runs on the event loop for every sample."""
+
+        def on_sample(sample: zenoh.Sample) -> None:  # Zenoh thread
+            self._call_soon(handler, str(sample.key_expr), sample.payload.to_bytes())
+
+        subscriber = self.session.declare_subscriber(key, zenoh.handlers.Callback(on_sample))
+        self._declared.append(subscriber)
+        return subscriber
+
+    def watch_alive(self, key_expr: str, handler: AliveHandler) -> zenoh.Subscriber:
+        """`handler(key, alive)` on the event loop when a liveliness token comes or goes.
+
+        history=True so a token declared before (or while) we subscribe is reported too."""
+
+        def on_sample(sample: zenoh.Sample) -> None:  # Zenoh thread
+            self._call_soon(handler, str(sample.key_expr), sample.kind == zenoh.SampleKind.PUT)
+
+        subscriber = self.session.liveliness().declare_subscriber(key_expr, zenoh.handlers.Callback(on_sample), history=True)
+        self._declared.append(subscriber)
+        return subscriber
+
+    def _call_soon(self, callback: Callable[..., Any], *args: Any) -> bool:
+        if self._closed:
+            return False
+        try:
+            self._loop.call_soon_threadsafe(callback, *args)
+            return True
+        except RuntimeError:  # the loop is closed: we are exiting
+            return False
+
+    # -- shutdown -----------------------------------------------------------------------
+
+    async def drain(self, timeout: float = 1.0) -> None:
+        """Cancel handlers still running; each still sends its one reply."""
+        for task in list(self._in_flight):
+            task.cancel()
+        if self._in_flight:
+            await asyncio.wait(list(self._in_flight), timeout=timeout)
+
+    def close(self) -> None:
+        if self._closed:
+            return
+        self._closed = True
+        for entity in reversed(self._declared):
+            try:
+                entity.undeclare()
+            except Exception:  # already gone with a broken session: nothing left to free
+                pass
+        self._declared.clear()
+        self.session.close()
+
+
+def _with_ok(result: Any) -> Any:
+    if result is None:
+        return {"ok": True}
+    if isinstance(result, dict) and "ok" not in result:
+        return {"ok": True, **result}
+    return result

@@ -1,0 +1,54 @@
+"""Run a service process: open the Zenoh node, hold the liveliness token, run the
+service's main coroutine, and on SIGINT/SIGTERM undeclare everything, close the session
+and exit 0 without hanging."""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import signal
+from collections.abc import Awaitable, Callable
+
+from armhand.runtime import logs
+from armhand.runtime.node import Node
+from armhand.runtime.zenoh_config import config_from_args, keys_from_args
+
+ServiceMain = Callable[[Node, asyncio.Event], Awaitable[None]]
+
+
+def run_service(args: argparse.Namespace, name: str, main: ServiceMain, *, alive: bool = True) -> int:
+    """Blocking entry point for `armhand serve ...` and friends. Returns the exit code."""
+    logs.configure(getattr(args, "log_level", "info"))
+    return asyncio.run(_run(args, name, main, alive))
+
+
+async def _run(args: argparse.Namespace, name: str, main: ServiceMain, alive: bool) -> int:
+    stop = asyncio.Event()
+    loop = asyncio.get_running_loop()
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        loop.add_signal_handler(signum, stop.set)
+    node = await Node.open(config_from_args(args), keys_from_args(args), name)
+    node.log.info("started", prefix=node.keys.prefix, run=node.run_id)
+    code = 0
+    try:
+        if alive:
+            node.declare_alive(name)
+        body = asyncio.create_task(main(node, stop))
+        waiter = asyncio.create_task(stop.wait())
+        await asyncio.wait({body, waiter}, return_when=asyncio.FIRST_COMPLETED)
+        stop.set()
+        if not body.done():
+            body.cancel()
+        try:
+            await body
+        except asyncio.CancelledError:
+            pass
+        except Exception:
+            node.log.error("failed", exc_info=True)
+            code = 1
+        waiter.cancel()
+        await node.drain()
+    finally:
+        node.close()
+        node.log.info("stopped")
+    return code

@@ -1,0 +1,79 @@
+"""Zenoh session configuration from the command-line flags every armhand command takes."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import tomllib
+from pathlib import Path
+from typing import Any
+
+import zenoh
+
+from armhand.schemas import DEFAULT_PREFIX, KeySpace
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    group = parser.add_argument_group("network (Zenoh)")
+    group.add_argument("--prefix", default=os.environ.get("ARMHAND_PREFIX", DEFAULT_PREFIX),
+                       help="key prefix of this cell (default %(default)s; env ARMHAND_PREFIX)")
+    group.add_argument("--connect", action="append", default=[], metavar="ENDPOINT",
+                       help="Zenoh endpoint to connect to, e.g. tcp/192.168.1.10:7447 (repeatable)")
+    group.add_argument("--listen", action="append", default=[], metavar="ENDPOINT",
+                       help="Zenoh endpoint to listen on, e.g. tcp/0.0.0.0:7447 (repeatable)")
+    group.add_argument("--no-multicast-scouting", action="store_true",
+                       help="do not discover peers by UDP multicast (use with --connect/--listen)")
+    group.add_argument("--zenoh-config", type=Path, metavar="FILE",
+                       help="Zenoh json5 config file; the flags above are applied on top of it")
+    group.add_argument("--mode", choices=("peer", "client", "router"), default=None,
+                       help="Zenoh mode (default: the config file's, else peer)")
+    parser.add_argument("--config", type=Path, metavar="FILE", help="TOML service settings")
+    parser.add_argument("--log-level", choices=("debug", "info", "warning", "error"), default="info",
+                        help="log level (default %(default)s)")
+
+
+def build_config(
+    *,
+    connect: list[str] | tuple[str, ...] = (),
+    listen: list[str] | tuple[str, ...] = (),
+    multicast_scouting: bool = True,
+    config_file: Path | None = None,
+    mode: str | None = None,
+) -> zenoh.Config:
+    config = zenoh.Config.from_file(str(config_file)) if config_file else zenoh.Config()
+    if mode:
+        config.insert_json5("mode", json.dumps(mode))
+    if connect:
+        config.insert_json5("connect/endpoints", json.dumps(list(connect)))
+    if listen:
+        config.insert_json5("listen/endpoints", json.dumps(list(listen)))
+    if not multicast_scouting:
+        config.insert_json5("scouting/multicast/enabled", "false")
+    return config
+
+
+def config_from_args(args: argparse.Namespace) -> zenoh.Config:
+    return build_config(
+        connect=args.connect,
+        listen=args.listen,
+        multicast_scouting=not args.no_multicast_scouting,
+        config_file=args.zenoh_config,
+        mode=args.mode,
+    )
+
+
+def keys_from_args(args: argparse.Namespace) -> KeySpace:
+    return KeySpace(args.prefix)
+
+
+def settings_from_args(args: argparse.Namespace, section: str) -> dict[str, Any]:
+    """The `[section]` table of the --config TOML file (empty when there is none)."""
+    if not getattr(args, "config", None):
+        return {}
+    with open(args.config, "rb") as f:
+        document = tomllib.load(f)
+    table = document.get(section, {})
+    if not isinstance(table, dict):
+        raise ValueError(f"{args.config}: [{section}] must be a table")
+    return table
