@@ -112,6 +112,25 @@ class Node:
         except TimeoutError:
             raise RequestTimeout(f"{key}: no answer within {timeout} s") from None
 
+    async def alive(self, key_expr: str, timeout: float = 2.0) -> list[str]:
+        """Keys of the liveliness tokens present now under `key_expr`."""
+        found: list[str] = []
+        done = asyncio.Event()
+
+        def on_reply(reply: zenoh.Reply) -> None:  # Zenoh thread
+            if reply.ok is not None:
+                self._call_soon(found.append, str(reply.ok.key_expr))
+
+        def on_done() -> None:
+            self._call_soon(done.set)
+
+        self.session.liveliness().get(key_expr, zenoh.handlers.Callback(on_reply, on_done), timeout=timeout)
+        try:
+            await asyncio.wait_for(done.wait(), timeout + 1.0)
+        except TimeoutError:
+            pass
+        return sorted(found)
+
     # -- incoming -----------------------------------------------------------------------
 
     def serve(

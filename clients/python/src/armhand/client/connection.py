@@ -1,0 +1,55 @@
+"""A client's connection to the cell: one Zenoh session, requests with decoded replies.
+
+`Cell` is the async API; `BlockingCell` (blocking.py) wraps it for scripts and notebooks."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from armhand.runtime import Node
+from armhand.runtime.zenoh_config import build_config
+from armhand.schemas import DEFAULT_PREFIX, KeySpace, decode_plain, encode
+
+
+def plain(value: Any) -> Any:
+    """numpy arrays and tuples into the lists the wire carries."""
+    if hasattr(value, "tolist"):
+        return value.tolist()
+    if isinstance(value, tuple | list):
+        return [plain(v) for v in value]
+    if isinstance(value, dict):
+        return {k: plain(v) for k, v in value.items()}
+    return value
+
+
+class Connection:
+    """Sends commands as MessagePack maps and returns the decoded ok reply.
+
+    Refusals raise armhand.runtime.Refused (with .code and .message); a missing service
+    raises NoService; no answer in time raises RequestTimeout."""
+
+    def __init__(self, node: Node, timeout: float = 10.0) -> None:
+        self.node = node
+        self.keys = node.keys
+        self.timeout = timeout
+
+    async def call(self, key: str, body: dict[str, Any], timeout: float | None = None) -> dict[str, Any]:
+        cleaned = {k: plain(v) for k, v in body.items() if v is not None}
+        reply = await self.node.request(key, encode(cleaned), timeout=timeout or self.timeout)
+        return decode_plain(reply)
+
+
+async def open_node(
+    prefix: str = DEFAULT_PREFIX,
+    connect: list[str] | tuple[str, ...] = (),
+    listen: list[str] | tuple[str, ...] = (),
+    multicast_scouting: bool = True,
+    zenoh_config: str | None = None,
+    mode: str | None = None,
+    name: str = "client",
+) -> Node:
+    config = build_config(
+        connect=connect, listen=listen, multicast_scouting=multicast_scouting,
+        config_file=zenoh_config, mode=mode,
+    )  # fmt: skip
+    return await Node.open(config, KeySpace(prefix), name)
