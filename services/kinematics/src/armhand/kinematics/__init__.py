@@ -1,0 +1,94 @@
+"""armhand.kinematics: closed-form RV-2A and TALOS kinematics and the CR1 motion-time model.
+
+Pure math (the only I/O is reading the robot-description TOML files); no Zenoh here (the
+kinematics service lives in its own module). Public units: mm and degrees, arm angles are
+the controller's q (devices.md 1.2).
+
+    from armhand.kinematics import RV2A, Talos, ArmHand, xyzabc_to_matrix, matrix_to_xyzabc
+    arm = RV2A()
+    T, flag = arm.fk([0, 0, 90, 0, 0, 0])
+    solutions = arm.ik(T)            # (8, 6), row = FL1, NaN rows where unreachable
+"""
+
+from .arm import RV2A, default_rv2a
+from .arm_description import ArmDescription
+from .arm_hand import ArmHand
+from .errors import OutOfRangeError, UnreachableError
+from .hand import Talos
+from .hand_description import HandDescription
+from .motion import (
+    CartesianMotion,
+    JointMotion,
+    JointTrack,
+    MotionParams,
+    MotionSequence,
+    TrapezoidProfile,
+    duration,
+    plan,
+    plan_arc,
+    plan_mov,
+    plan_mvs,
+    track_joints,
+)
+from .transforms import (
+    as_transform,
+    invert_transform,
+    matrix_to_xyzabc,
+    transform_error,
+    wrap_degrees,
+    xyzabc_to_matrix,
+)
+
+FL1_NAMES = ("LBF", "LBN", "LAF", "LAN", "RBF", "RBN", "RAF", "RAN")
+
+__all__ = [
+    "FL1_NAMES",
+    "RV2A",
+    "ArmDescription",
+    "ArmHand",
+    "CartesianMotion",
+    "HandDescription",
+    "JointMotion",
+    "JointTrack",
+    "MotionParams",
+    "MotionSequence",
+    "OutOfRangeError",
+    "Talos",
+    "TrapezoidProfile",
+    "UnreachableError",
+    "as_transform",
+    "default_rv2a",
+    "duration",
+    "invert_transform",
+    "matrix_to_xyzabc",
+    "plan",
+    "plan_arc",
+    "plan_mov",
+    "plan_mvs",
+    "track_joints",
+    "transform_error",
+    "warmup",
+    "wrap_degrees",
+    "xyzabc_to_matrix",
+]
+
+
+def warmup() -> None:
+    """Load (on a cold cache: compile) every compiled kernel now rather than on first use.
+
+    A service calls this at start-up so that its first request is not the slow one.
+    """
+    import numpy as np
+
+    arm = default_rv2a()
+    q = np.array([0.0, 0.0, 90.0, 0.0, 30.0, 0.0])
+    T, _ = arm.fk(q)  # single-pose path
+    arm.fk(np.tile(q, (2, 1)))  # serial batch
+    arm.fk(np.tile(q, (300, 1)))  # parallel batch
+    arm.ik(T)
+    arm.ik(matrix_to_xyzabc(T))
+    arm.ik(np.stack([T] * 2))
+    arm.ik(np.stack([T] * 300))
+    arm.ik(np.stack([matrix_to_xyzabc(T)] * 2))
+    arm.ik_best(T, q)
+    arm.ik_best(np.stack([T] * 2), q)

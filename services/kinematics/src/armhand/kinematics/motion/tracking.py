@@ -1,0 +1,67 @@
+"""Following a Cartesian move in joint space, to see where it leaves the workspace or limits."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from ..arm import default_rv2a
+
+FloatArray = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class JointTrack:
+    """Joints along a sampled Cartesian move.
+
+    ``q`` (n, 6): joints at each sample time, NaN from the first sample the arm cannot
+    follow on; ``valid`` (n,) bool; ``flag``: the posture kept throughout (that of
+    ``q_start``); ``first_invalid``: index of the first failing sample, or None.
+    """
+
+    t: FloatArray
+    q: FloatArray
+    valid: NDArray[np.bool_]
+    flag: int
+    first_invalid: int | None
+
+    @property
+    def first_invalid_time(self) -> float | None:
+        return None if self.first_invalid is None else float(self.t[self.first_invalid])
+
+
+def track_joints(motion, t: ArrayLike, q_start: ArrayLike, robot=None, tool=None, base=None) -> JointTrack:
+    """Joint vectors following ``motion`` (a CartesianMotion or MotionSequence) at times t.
+
+    The controller keeps the start posture (FL1 of ``q_start``) during a linear or circular
+    move, so each sample takes that posture's IK solution; this equals calling
+    ``robot.ik_best(pose, q_previous, flag)`` sample by sample: joints whose range exceeds a
+    turn (J6) are continued from the previous sample rather than wrapped to [-180, 180].
+    A sample with no solution in that posture, or a continued J6 past its limit, ends the
+    track: it and every later sample are invalid.
+    """
+    robot = default_rv2a() if robot is None else robot
+    t = np.atleast_1d(np.asarray(t, dtype=np.float64))
+    q_start = np.asarray(q_start, dtype=np.float64)
+    flag = int(robot.flag(q_start))
+    poses = motion.sample(t).reshape(-1, 4, 4)
+    q = robot.ik(poses, tool=tool, base=base)[:, flag, :].copy()
+    lower, upper = robot.lower, robot.upper
+    multi_turn = (upper - lower) > 360.0
+    bad = np.isnan(q[:, 0])
+    if np.any(multi_turn):
+        # Continue multi-turn joints from q_start: unwrap the sequence starting at q_start.
+        first_bad = int(np.argmax(bad)) if np.any(bad) else len(t)
+        seq = np.vstack([q_start[None, :], q[:first_bad]])
+        unwrapped = np.unwrap(seq[:, multi_turn], period=360.0, axis=0)[1:]
+        q[:first_bad, multi_turn] = unwrapped
+        outside = np.any((unwrapped < lower[multi_turn] - 1e-9) | (unwrapped > upper[multi_turn] + 1e-9), axis=1)
+        bad[:first_bad] |= outside
+    first_invalid = int(np.argmax(bad)) if np.any(bad) else None
+    valid = np.ones(len(t), dtype=bool)
+    if first_invalid is not None:
+        valid[first_invalid:] = False
+        q[first_invalid:] = np.nan
+    return JointTrack(t, q, valid, flag, first_invalid)
