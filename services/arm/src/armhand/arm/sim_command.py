@@ -1,0 +1,98 @@
+"""`armhand sim cr1`: run the CR1-571 simulator on a pseudo-terminal until stopped.
+
+The `armhand` entry point calls `add_arguments` on its sub-parser (and adds --config,
+--log-level and the Zenoh flags itself), then `run(args)`. On startup one line goes to
+stdout, for scripts:
+
+    cr1 simulator on /dev/pts/4            (or: ... on /dev/pts/4 link /tmp/cr1)
+
+The fourth word is the pty path. SIGINT / SIGTERM stop it cleanly (exit 0).
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import signal
+import sys
+
+from armhand.arm.simulator.controller import INITIAL_Q
+from armhand.arm.simulator.cr1_simulator import CR1_FRAMING, CR1Simulator
+from armhand.runtime import logs
+from armhand.runtime.pty_link import LinkPathInUse
+
+__all__ = ["DESCRIPTION", "HELP", "add_arguments", "run"]
+
+HELP = "simulate the arm's CR1-571 controller (MELFA R-protocol) on a pseudo-terminal"
+DESCRIPTION = (
+    HELP + ".\n\n"
+    "Prints 'cr1 simulator on <pty>' once ready; point `armhand serve arm --port` at that path\n"
+    "(or at --link). Moves run in real time from the kinematics' motion model; answers leave\n"
+    "at the configured baud rate and framing (9600 8E2: 800 characters/s), like the real line.\n"
+    "Starts with CNTL off, servo off, q = 0,0,90,0,0,0, SPD 3500, OVRD 100, JOVRD 100,\n"
+    "ACCEL 100,100, TOOL and BASE from the arm description."
+)
+
+
+def _joints(text: str) -> tuple[float, ...]:
+    try:
+        values = tuple(float(v) for v in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected 6 comma-separated numbers, got {text!r}") from None
+    if len(values) != 6:
+        raise argparse.ArgumentTypeError(f"expected 6 joint angles, got {len(values)}")
+    return values
+
+
+def _positive(text: str) -> float:
+    value = float(text)
+    if not value > 0:
+        raise argparse.ArgumentTypeError(f"must be positive, got {text}")
+    return value
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--link", metavar="PATH",
+                        help="also make a symlink PATH -> the pty (removed on exit), e.g. /tmp/cr1, "
+                             "to give the arm server a stable --port")
+    parser.add_argument("--baud", type=int, default=9600,
+                        help="simulated baud rate (default: %(default)s, the CR1's setting)")
+    parser.add_argument("--framing", default=CR1_FRAMING,
+                        help="data bits, parity, stop bits (default: %(default)s = 12 bits a character)")
+    parser.add_argument("--initial-joints", type=_joints, default=INITIAL_Q, metavar="Q1,...,Q6",
+                        help="joint angles at start, degrees (default: 0,0,90,0,0,0)")
+    parser.add_argument("--speed-factor", type=_positive, default=1.0, metavar="X",
+                        help="run the simulated clock X times faster than real time (moves only; "
+                             "the line keeps its baud rate). Default 1: real time")
+
+
+def run(args: argparse.Namespace) -> int:
+    logs.configure(getattr(args, "log_level", "info"))
+    try:
+        simulator = CR1Simulator(baud=args.baud, framing=args.framing, link_path=args.link,
+                                 speed_factor=args.speed_factor, initial_q=args.initial_joints)
+    except ValueError as exc:
+        print(f"armhand sim cr1: {exc}", file=sys.stderr)
+        return 2
+    try:
+        return asyncio.run(_serve(simulator))
+    except (LinkPathInUse, OSError) as exc:
+        print(f"armhand sim cr1: {exc}", file=sys.stderr)
+        return 1
+
+
+async def _serve(simulator: CR1Simulator) -> int:
+    loop = asyncio.get_running_loop()
+    stop = asyncio.Event()
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        loop.add_signal_handler(signum, stop.set)
+    try:
+        path = await simulator.start()
+        link = f" link {simulator.link_path}" if simulator.link_path else ""
+        print(f"cr1 simulator on {path}{link}", flush=True)
+        await stop.wait()
+    finally:
+        await simulator.stop()
+        for signum in (signal.SIGINT, signal.SIGTERM):
+            loop.remove_signal_handler(signum)
+    return 0
