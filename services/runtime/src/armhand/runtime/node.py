@@ -108,7 +108,8 @@ class Node:
             consolidation=zenoh.ConsolidationMode.NONE,
         )
         try:
-            return await asyncio.wait_for(future, timeout + 1.0)
+            async with asyncio.timeout(timeout + 1.0):
+                return await future
         except TimeoutError:
             raise RequestTimeout(f"{key}: no answer within {timeout} s") from None
 
@@ -126,7 +127,8 @@ class Node:
 
         self.session.liveliness().get(key_expr, zenoh.handlers.Callback(on_reply, on_done), timeout=timeout)
         try:
-            await asyncio.wait_for(done.wait(), timeout + 1.0)
+            async with asyncio.timeout(timeout + 1.0):
+                await done.wait()
         except TimeoutError:
             pass
         return sorted(found)

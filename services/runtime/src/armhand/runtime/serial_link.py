@@ -273,9 +273,13 @@ class SerialLink:
             if remaining is not None and remaining <= 0:
                 raise SerialTimeout(f"no {what} from {self.url} within {timeout} s "
                                     f"({len(self._protocol.buffer)} bytes buffered)")
+            # asyncio.timeout, not wait_for: on Python 3.11 wait_for can swallow a
+            # cancellation that arrives together with the data, and a cancelled poll
+            # loop would then run on forever.
             try:
-                await asyncio.wait_for(self._protocol.wait_for_data(), remaining)
-            except asyncio.TimeoutError:
+                async with asyncio.timeout(remaining):
+                    await self._protocol.wait_for_data()
+            except TimeoutError:
                 pass  # loop once more: take() or raise SerialTimeout with the message above
 
     async def close(self) -> None:
@@ -286,8 +290,9 @@ class SerialLink:
             deadline = loop.time() + 2.0
             while not self._protocol.closed and loop.time() < deadline:
                 try:
-                    await asyncio.wait_for(self._protocol.wait_for_data(), 0.1)
-                except (asyncio.TimeoutError, RuntimeError):
+                    async with asyncio.timeout(0.1):
+                        await self._protocol.wait_for_data()
+                except (TimeoutError, RuntimeError):
                     await asyncio.sleep(0.01)
 
     async def __aenter__(self) -> SerialLink:

@@ -1,0 +1,261 @@
+"""The hand device server: TALOS joints on Zenoh, SSC-32 bytes on the serial line.
+
+Polling: one line `Q` + `QP<ch>...` for the 16 hand channels per cycle (17 reply bytes),
+as often as the link allows up to `state_hz`; each cycle publishes a HandState. A joint's
+reported angle is its commanded target once QP (10 us resolution) agrees with it, and the
+QP value otherwise, so a finished move reads back exactly what was asked.
+
+Every command is validated before the wire: a refused move sends nothing."""
+
+from __future__ import annotations
+
+import asyncio
+import math
+from typing import Any
+
+import numpy as np
+
+from armhand.hand.calibration import HandCalibration
+from armhand.hand.protocol import GroupMove, QueryMoving, QueryPulses, QueryVersion, ReplyParser, StopServo, encode
+from armhand.runtime import Node, Refused
+from armhand.runtime.device_link import DeviceLink, NotConnected
+from armhand.runtime.serial_link import LineFraming, SerialLink, SerialTimeout
+from armhand.schemas import hand as msg
+from armhand.schemas import ops_of
+from armhand.schemas.events import Event
+
+QP_RESOLUTION_US = 10
+DEFAULT_MS = 1000
+
+
+class HandServer:
+    def __init__(self, node: Node, port: str, calibration: HandCalibration, *, baud: int = 115200,
+                 state_hz: float = 100.0, default_ms: int = DEFAULT_MS) -> None:
+        self.node = node
+        self.cal = calibration
+        self.channels = tuple(sorted(calibration.channels))
+        self.framing = LineFraming(baud)
+        self.link = DeviceLink(port, self.framing, handshake=self._handshake, on_change=self._link_changed, log=node.log)
+        self.state_period = 1.0 / state_hz
+        self.default_ms = default_ms
+        self.pulses: dict[int, int] = {}
+        self.targets: dict[int, int] = {}
+        self.moving = False
+        self.version = ""
+        self._idle = asyncio.Event()
+        self._idle.set()
+        self._last_move_sent = 0.0
+        self._state_pub = node.publisher(node.keys.hand_state)
+        self._event_pub = node.publisher(node.keys.hand_event, reliable=True)
+
+    # -- lifecycle ----------------------------------------------------------------------
+
+    async def run(self, stop: asyncio.Event) -> None:
+        self.node.serve(self.node.keys.hand_cmd, self.handle, msg.HandCommand, ops=ops_of(*msg.HAND_COMMANDS))
+        tasks = [asyncio.create_task(self.link.run()), asyncio.create_task(self._poll_forever())]
+        try:
+            await stop.wait()
+        finally:
+            for task in tasks:
+                task.cancel()
+            _, stuck = await asyncio.wait(tasks, timeout=3.0)
+            if stuck:
+                self.node.log.error("shutdown_stuck", tasks=len(stuck))
+
+    async def _handshake(self, link: SerialLink) -> None:
+        link.discard_input()
+        link.write(encode(QueryVersion()))
+        reply = await link.read_until(b"\r", timeout=0.3 + self.framing.wire_time_s(40))
+        self.version = reply.decode("ascii", "replace").strip()
+        moving, pulses = await self._query(link)
+        self.pulses = pulses
+        # What the servos hold now is the target until someone commands otherwise.
+        self.targets = {ch: pw for ch, pw in pulses.items() if pw > 0}
+        self._set_moving(moving)
+
+    def _link_changed(self, connected: bool, reason: str) -> None:
+        self.emit("connected" if connected else "disconnected", reason, level="info" if connected else "error",
+                  data={"version": self.version} if connected else {})
+        if not connected:
+            self._set_moving(False)
+            self.publish_state()
+
+    # -- polling ------------------------------------------------------------------------
+
+    async def _query(self, link: SerialLink) -> tuple[bool, dict[int, int]]:
+        parser = ReplyParser()
+        request = parser.send(QueryMoving()) + parser.send(QueryPulses(self.channels))
+        link.write(request)
+        answer = await link.read_exactly(1 + len(self.channels), timeout=0.2 + 3 * self.framing.wire_time_s(len(request) + 17))
+        moving_reply, pulses_reply = parser.feed(answer)
+        return moving_reply.moving, dict(pulses_reply.pulses)
+
+    async def _poll_forever(self) -> None:
+        loop = asyncio.get_running_loop()
+        while True:
+            started = loop.time()
+            if not self.link.connected:
+                self.publish_state()
+                await asyncio.sleep(0.2)
+                continue
+            try:
+                moving, pulses = await self.link.exchange(self._query, poll=True)
+            except (NotConnected, SerialTimeout, ValueError) as error:
+                self.node.log.debug("poll_failed", error=str(error))
+                await asyncio.sleep(0.05)
+                continue
+            self.pulses = pulses
+            # A Q asked before our latest command reached the controller says nothing of it.
+            if started > self._last_move_sent:
+                self._set_moving(moving)
+            self.publish_state()
+            await asyncio.sleep(max(0.0, self.state_period - (loop.time() - started)))
+
+    def _set_moving(self, moving: bool) -> None:
+        if self.moving and not moving:
+            self.emit("done", "hand move finished", op="move")
+        self.moving = moving
+        (self._idle.clear if moving else self._idle.set)()
+
+    # -- state ----------------------------------------------------------------------------
+
+    def joint_angles(self) -> np.ndarray:
+        shown = {}
+        for channel, pulse in self.pulses.items():
+            target = self.targets.get(channel)
+            if pulse <= 0:
+                continue  # servo off or never commanded: no angle
+            shown[channel] = target if target is not None and abs(pulse - target) <= QP_RESOLUTION_US else pulse
+        angles = self.cal.pulses_by_channel_to_angles(shown)
+        angles[0, :4] = 0.0  # fingers 1-4 have no abduction joint: always 0
+        return angles
+
+    def state(self) -> msg.HandState:
+        return msg.HandState(
+            connected=self.link.connected,
+            moving=self.moving,
+            q=self.joint_angles().tolist(),
+            pw={str(ch): int(pw) for ch, pw in self.pulses.items()},
+        )
+
+    def publish_state(self) -> None:
+        self._state_pub.publish(self.state())
+
+    def emit(self, kind: str, message: str, *, level: str = "info", op: str | None = None, data: dict | None = None) -> None:
+        self._event_pub.publish(Event(kind=kind, level=level, message=message, op=op, data=data or {}))  # type: ignore[arg-type]
+
+    # -- commands -----------------------------------------------------------------------
+
+    async def handle(self, command: Any) -> Any:
+        if isinstance(command, msg.Move):
+            return await self.move(command)
+        if isinstance(command, msg.MovePulses):
+            return await self.move_pulses(command)
+        if isinstance(command, msg.HandStop):
+            return await self.stop()
+        if isinstance(command, msg.HandWaitStop):
+            return await self.wait_stop(command.timeout_s)
+        if isinstance(command, msg.HandGetState):
+            state = self.state()
+            return msg.HandStateReply(connected=state.connected, moving=state.moving, q=state.q, pw=state.pw)
+        if isinstance(command, msg.HandLimits):
+            return msg.HandLimitsReply(lo=self.cal.usable_lo.tolist(), hi=self.cal.usable_hi.tolist())
+        raise Refused("bad_request", f"op {type(command).__struct_config__.tag!r} is not served by the hand yet")
+
+    def _require_link(self) -> None:
+        if not self.link.connected:
+            raise Refused("not_ready", f"the SSC-32 is not connected ({self.link.reason}); nothing was sent")
+
+    async def _gate(self, mode: str | None, timeout_s: float = 60.0) -> None:
+        """mode None refuses while moving; 'wait' waits for the move to end; 'now' goes
+        ahead: a new SSC-32 group move starts from where the servos are."""
+        if not self.moving or mode == "now":
+            return
+        if mode == "wait":
+            await self._wait_idle(timeout_s)
+            return
+        raise Refused("busy", "the hand is moving; send mode 'now' to pre-empt the move or 'wait' to queue after it")
+
+    async def move(self, command: msg.Move) -> msg.HandMoveReply:
+        q = np.array([[math.nan if v is None else v for v in row] for row in command.q], dtype=float)
+        check = self.cal.check_joints(q, clamp=command.clamp)
+        if not check.ok:
+            raise Refused("out_of_range", check.describe() + "; pass clamp: true to move to the range ends instead")
+        clamped = [msg.Clamped(finger=c.finger, joint=c.joint, asked=c.angle_deg, used=c.clamped_deg) for c in check.clamped]
+        if not check.pulses:
+            return msg.HandMoveReply(clamped=clamped, ms=0)  # every joint NaN: MOVEHAND leaves all of them
+        ms = self.default_ms if command.ms is None else command.ms
+        self._require_link()
+        await self._gate(command.mode)
+        await self._send_move(GroupMove.from_pulses(check.pulses, time_ms=ms), "move")
+        return msg.HandMoveReply(clamped=clamped, ms=ms)
+
+    async def move_pulses(self, command: msg.MovePulses) -> msg.HandMoveReply:
+        pulses = {int(ch): pw for ch, pw in command.pw.items()}
+        for channel, pulse in sorted(pulses.items()):
+            joint = self.cal.joint_of(channel)
+            if joint is None:
+                raise Refused("out_of_range", f"channel {channel} is not wired to the hand; hand channels are {', '.join(map(str, self.channels))}")
+            lo, hi = self.cal.pulse_range(joint.finger, joint.joint)
+            if not lo <= pulse <= hi:
+                raise Refused("out_of_range", f"channel {channel} ({joint}): {pulse} us asked, its servo takes {lo}..{hi} us")
+        self._require_link()
+        await self._gate(None)
+        await self._send_move(GroupMove.from_pulses(pulses, time_ms=command.ms), "move_pulses")
+        return msg.HandMoveReply(ms=command.ms)
+
+    async def _send_move(self, move: GroupMove, op: str) -> None:
+        # The SSC-32 does not answer a move; a Q right behind it is the controller's
+        # acknowledgement that it took the line (and says whether anything moves).
+        parser = ReplyParser()
+        line = encode(move) + parser.send(QueryMoving())
+
+        async def write(link: SerialLink) -> bool:
+            link.write(line)
+            answer = await link.read_exactly(1, timeout=0.2 + 3 * self.framing.wire_time_s(len(line) + 1))
+            return parser.feed(answer)[0].moving
+
+        try:
+            moving = await self.link.exchange(write)
+        except NotConnected as error:
+            raise Refused("not_ready", f"the SSC-32 is not connected ({error}); nothing was sent") from None
+        except SerialTimeout:
+            raise Refused("timeout", "the SSC-32 did not acknowledge the move (no answer to Q)") from None
+        self._last_move_sent = asyncio.get_running_loop().time()
+        self.targets.update({servo.channel: servo.pulse_us for servo in move.servos})
+        self.moving = moving
+        (self._idle.clear if moving else self._idle.set)()
+        self.emit("started", f"{op}: {len(move.servos)} servos in {move.time_ms} ms", op=op,
+                  data={"ms": move.time_ms, "channels": [s.channel for s in move.servos]})
+
+    async def stop(self) -> dict:
+        self._require_link()
+        line = b"".join(encode(StopServo(ch)) for ch in self.channels)
+
+        async def write(link: SerialLink) -> None:
+            link.write(line)
+            await link.drain()
+
+        try:
+            await self.link.exchange(write)
+        except NotConnected as error:
+            raise Refused("not_ready", f"the SSC-32 is not connected ({error})") from None
+        self._last_move_sent = asyncio.get_running_loop().time()
+        self.targets.clear()  # the servos hold wherever they stopped
+        was_moving = self.moving
+        self.moving = False
+        self._idle.set()
+        self.emit("stopped", "hand stopped" + (" mid-move" if was_moving else ""), op="stop", level="warning" if was_moving else "info")
+        return {"was_moving": was_moving}
+
+    async def _wait_idle(self, timeout_s: float) -> None:
+        try:
+            async with asyncio.timeout(timeout_s):
+                await self._idle.wait()
+        except TimeoutError:
+            raise Refused("timeout", f"the hand was still moving after {timeout_s} s") from None
+
+    async def wait_stop(self, timeout_s: float) -> dict:
+        self._require_link()
+        await self._wait_idle(timeout_s)
+        return {"moving": False}

@@ -1,0 +1,183 @@
+"""A device's serial line, kept open: reconnect with backoff, one exchange at a time,
+commands before polls.
+
+Device servers never touch `SerialLink` directly; they hand `exchange` a coroutine that
+writes and reads. When the line goes away (port closed, unplugged, the device stops
+answering) the link reports `connected = False`, refuses exchanges with `NotConnected`,
+and keeps trying to reopen the port."""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+from collections.abc import AsyncIterator, Awaitable, Callable
+from typing import TypeVar
+
+from armhand.runtime.logs import EventLog
+from armhand.runtime.serial_link import LineFraming, SerialClosed, SerialLink, SerialTimeout
+
+T = TypeVar("T")
+Handshake = Callable[[SerialLink], Awaitable[None]]
+ChangeHandler = Callable[[bool, str], None]
+
+
+class NotConnected(Exception):
+    """The device's line is down; nothing was sent."""
+
+
+class LineArbiter:
+    """Mutual exclusion on the line where commands always go before polls.
+
+    asyncio.Lock is FIFO, so waiting commands are served in order; a poll only takes the
+    line when no command is waiting, and re-checks after acquiring."""
+
+    def __init__(self) -> None:
+        self._lock = asyncio.Lock()
+        self._commands_waiting = 0
+        self._no_commands = asyncio.Event()
+        self._no_commands.set()
+
+    @contextlib.asynccontextmanager
+    async def command(self) -> AsyncIterator[None]:
+        self._commands_waiting += 1
+        self._no_commands.clear()
+        try:
+            async with self._lock:
+                yield
+        finally:
+            self._commands_waiting -= 1
+            if self._commands_waiting == 0:
+                self._no_commands.set()
+
+    @contextlib.asynccontextmanager
+    async def poll(self) -> AsyncIterator[None]:
+        while True:
+            await self._no_commands.wait()
+            await self._lock.acquire()
+            if self._commands_waiting == 0:
+                break
+            self._lock.release()
+        try:
+            yield
+        finally:
+            self._lock.release()
+
+    @property
+    def commands_waiting(self) -> int:
+        return self._commands_waiting
+
+
+class DeviceLink:
+    """Opens `url`, runs `handshake` (which must raise if the device does not answer), and
+    keeps the line up. `on_change(connected, reason)` runs on every transition."""
+
+    def __init__(
+        self,
+        url: str,
+        framing: LineFraming,
+        *,
+        handshake: Handshake | None = None,
+        on_change: ChangeHandler | None = None,
+        log: EventLog | None = None,
+        max_timeouts: int = 3,
+        backoff_s: tuple[float, float] = (0.2, 2.0),
+    ) -> None:
+        self.url = url
+        self.framing = framing
+        self.arbiter = LineArbiter()
+        self._handshake = handshake
+        self._on_change = on_change
+        self._log = log or EventLog("link")
+        self._max_timeouts = max_timeouts
+        self._backoff = backoff_s
+        self._link: SerialLink | None = None
+        self._lost = asyncio.Event()
+        self._timeouts = 0
+        self.reason = "not opened yet"
+
+    @property
+    def connected(self) -> bool:
+        return self._link is not None and self._link.is_open
+
+    async def run(self) -> None:
+        """Keep the line up until cancelled."""
+        delay = self._backoff[0]
+        try:
+            while True:
+                try:
+                    link = await SerialLink.open(self.url, self.framing)
+                    try:
+                        if self._handshake:
+                            await self._handshake(link)
+                    except BaseException:
+                        await link.close()
+                        raise
+                except (SerialClosed, SerialTimeout, OSError, ValueError) as error:
+                    self._set_reason(f"{error}")
+                    await asyncio.sleep(delay)
+                    delay = min(delay * 2, self._backoff[1])
+                    continue
+                delay = self._backoff[0]
+                self._link, self._timeouts = link, 0
+                self._lost.clear()
+                self._changed(True, f"connected to {self.url} at {self.framing}")
+                await self._wait_lost(link)
+                self._link = None
+                await link.close()
+                self._changed(False, self.reason)
+        finally:
+            if self._link is not None:
+                await self._link.close()
+                self._link = None
+
+    async def _wait_lost(self, link: SerialLink) -> None:
+        """Until an exchange declares the line lost or the port closes under us (unplugged
+        between two exchanges: nobody is reading, so only the transport knows)."""
+        while link.is_open:
+            try:
+                async with asyncio.timeout(0.1):
+                    await self._lost.wait()
+                return
+            except TimeoutError:
+                pass
+        self.reason = f"{self.url} closed (device gone)"
+
+    async def exchange(self, talk: Callable[[SerialLink], Awaitable[T]], *, poll: bool = False) -> T:
+        """Run `talk(link)` with the line to itself. Raises NotConnected when the line is
+        down (before or during the exchange) and SerialTimeout when the device did not
+        answer in time (after `max_timeouts` in a row the line is declared lost)."""
+        if not self.connected:
+            raise NotConnected(self.reason)
+        async with self.arbiter.poll() if poll else self.arbiter.command():
+            link = self._link
+            if link is None or not link.is_open:
+                raise NotConnected(self.reason)
+            try:
+                result = await talk(link)
+            except SerialClosed as error:
+                self.lose(f"line closed: {error}")
+                raise NotConnected(self.reason) from None
+            except SerialTimeout:
+                link.discard_input()
+                self._timeouts += 1
+                if self._timeouts >= self._max_timeouts:
+                    self.lose(f"{self.url}: no answer {self._timeouts} times in a row")
+                raise
+            self._timeouts = 0
+            return result
+
+    def lose(self, reason: str) -> None:
+        """Declare the line lost (e.g. the device answers garbage); `run` reopens it."""
+        if self._link is not None and not self._lost.is_set():
+            self.reason = reason
+            self._lost.set()
+
+    def _set_reason(self, reason: str) -> None:
+        if reason != self.reason:
+            self._log.debug("link_down", url=self.url, reason=reason)
+        self.reason = reason
+
+    def _changed(self, connected: bool, reason: str) -> None:
+        (self._log.info if connected else self._log.warning)("connected" if connected else "disconnected", reason=reason)
+        if self._on_change:
+            self._on_change(connected, reason)
