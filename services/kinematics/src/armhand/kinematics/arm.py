@@ -86,6 +86,17 @@ class RV2A:
         ok = np.all((q >= self.description.lower) & (q <= self.description.upper), axis=-1)
         return bool(ok) if q.ndim == 1 else ok
 
+    def limit_violations(self, q: ArrayLike) -> list[str]:
+        """One sentence per joint of a single q (6,) outside its limits, e.g.
+        'J3 = 200 deg is outside 50..170 deg'; empty when q is within limits."""
+        q = np.asarray(q, dtype=np.float64)
+        lower, upper = self.description.lower, self.description.upper
+        return [
+            f"J{i + 1} = {q[i]:g} deg is outside {lower[i]:g}..{upper[i]:g} deg"
+            for i in range(6)
+            if not lower[i] <= q[i] <= upper[i]
+        ]
+
     # -- frames -------------------------------------------------------------------------
 
     def _make_frames(self, tool: FloatArray, base: FloatArray) -> Frames:

@@ -57,6 +57,18 @@ class Talos:
         ok = np.all((J >= self.lower) & (J <= self.upper), axis=(-2, -1))
         return bool(ok) if J.ndim == 2 else ok
 
+    def limit_violations(self, J: ArrayLike) -> list[str]:
+        """One sentence per joint of a single (4, 5) joint matrix outside its finger's
+        limits, e.g. 'finger 5 q2 = 50 deg is outside -90..30 deg'."""
+        J = _joint_matrix(J)
+        lower, upper = self.lower, self.upper
+        return [
+            f"finger {f + 1} q{j + 1} = {J[j, f]:g} deg is outside {lower[j, f]:g}..{upper[j, f]:g} deg"
+            for f in range(5)
+            for j in range(4)
+            if not lower[j, f] <= J[j, f] <= upper[j, f]
+        ]
+
     # -- forward ------------------------------------------------------------------------
 
     def finger_frames(self, J: ArrayLike) -> FloatArray:

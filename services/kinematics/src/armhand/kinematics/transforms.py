@@ -8,6 +8,8 @@ Every function takes one item or a batch: ``(6,)`` or ``(..., 6)`` vectors, ``(4
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
@@ -87,6 +89,8 @@ def matrix_to_xyzabc(T: ArrayLike) -> FloatArray:
     T = np.asarray(T, dtype=np.float64)
     if T.shape[-2:] != (4, 4):
         raise ValueError(f"a homogeneous transform is 4x4, got shape {T.shape}")
+    if T.ndim == 2:
+        return _matrix_to_xyzabc_one(T)
     r11, r21, r31 = T[..., 0, 0], T[..., 1, 0], T[..., 2, 0]
     r12, r22 = T[..., 0, 1], T[..., 1, 1]
     r13, r23 = T[..., 0, 2], T[..., 1, 2]
@@ -102,6 +106,18 @@ def matrix_to_xyzabc(T: ArrayLike) -> FloatArray:
     out[..., 4] = np.rad2deg(b)
     out[..., 5] = np.rad2deg(c)
     return out
+
+
+def _matrix_to_xyzabc_one(T: FloatArray) -> FloatArray:
+    """The same formulas on one matrix with scalar math: numpy's per-call overhead
+    dominates a single pose (a service answering one query at a time)."""
+    (r11, r12, r13, x), (r21, r22, r23, y), (r31, _, _, z) = T[:3].tolist()
+    cos_b = math.hypot(r11, r21)
+    b = math.atan2(-r31, cos_b)
+    c = 0.0 if cos_b < _GIMBAL_LOCK_COS else math.atan2(r21, r11)
+    cc, sc = math.cos(c), math.sin(c)
+    a = math.atan2(sc * r13 - cc * r23, cc * r22 - sc * r12)
+    return np.array([x, y, z, math.degrees(a), math.degrees(b), math.degrees(c)])
 
 
 def as_transform(pose: ArrayLike, *, what: str = "pose") -> FloatArray:

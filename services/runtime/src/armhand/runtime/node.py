@@ -152,6 +152,40 @@ class Node:
                 query.reply_err(refusal("not_ready", f"{self.name} is shutting down"))
                 query.drop()
 
+        return self._declare_queryable(key, on_query)
+
+    def serve_pure(
+        self,
+        key: str,
+        handler: Callable[[Any], Any],
+        kind: Any,
+        *,
+        inline_bytes: int = 16 * 1024,
+        max_bytes: int = DEFAULT_MAX_PAYLOAD,
+    ) -> zenoh.Queryable:
+        """Declare a queryable for a pure, thread-safe function of the request (no shared
+        state, no I/O): small requests are answered on the Zenoh callback thread, which
+        saves the event-loop hop; larger ones go to a worker thread so a Zenoh thread is
+        never held for long."""
+
+        def answer(query: zenoh.Query, payload: bytes | None) -> None:
+            try:
+                command = decode(payload, kind, max_bytes=max_bytes)
+                self._send(query, True, encode(_with_ok(handler(command))))
+            except Exception as error:
+                self._send(query, False, self._refusal_for(error, query))
+
+        def on_query(query: zenoh.Query) -> None:  # Zenoh thread
+            payload = query.payload.to_bytes() if query.payload is not None else None
+            if payload is not None and len(payload) > inline_bytes:
+                if not self._call_soon(self._loop.run_in_executor, None, answer, query, payload):
+                    self._send(query, False, refusal("not_ready", f"{self.name} is shutting down"))
+            else:
+                answer(query, payload)
+
+        return self._declare_queryable(key, on_query)
+
+    def _declare_queryable(self, key: str, on_query: Callable[[zenoh.Query], None]) -> zenoh.Queryable:
         queryable = self.session.declare_queryable(key, zenoh.handlers.Callback(on_query), complete=True)
         self._declared.append(queryable)
         return queryable
@@ -166,15 +200,24 @@ class Node:
             command = decode(payload, kind, max_bytes=max_bytes, ops=ops)
             result = await handler(command)
             ok, body = True, encode(_with_ok(result))
-        except BadRequest as error:
-            ok, body = False, refusal("bad_request", str(error))
-        except Refused as error:
-            ok, body = False, refusal(error.code, error.message)
         except asyncio.CancelledError:
             ok, body = False, refusal("not_ready", f"{self.name} is shutting down")
-        except Exception as error:  # a service never dies on input: answer and log
-            self.log.error("handler_failed", exc_info=True, key=str(query.key_expr))
-            ok, body = False, refusal("internal", f"internal error in {self.name}: {type(error).__name__}: {error}")
+        except Exception as error:
+            ok, body = False, self._refusal_for(error, query)
+        self._send(query, ok, body)
+
+    def _refusal_for(self, error: Exception, query: zenoh.Query) -> bytes:
+        if isinstance(error, BadRequest):
+            return refusal("bad_request", str(error))
+        if isinstance(error, Refused):
+            return refusal(error.code, error.message)
+        # A service never dies on input: answer, and log with the traceback.
+        self.log.error("handler_failed", exc_info=True, key=str(query.key_expr))
+        return refusal("internal", f"internal error in {self.name}: {type(error).__name__}: {error}")
+
+    @staticmethod
+    def _send(query: zenoh.Query, ok: bool, body: bytes) -> None:
+        """The one reply of a query, then its finalisation (or the caller waits for its timeout)."""
         try:
             if ok:
                 query.reply(query.key_expr, body)

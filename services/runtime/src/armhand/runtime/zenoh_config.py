@@ -14,23 +14,30 @@ import zenoh
 from armhand.schemas import DEFAULT_PREFIX, KeySpace
 
 
-def add_arguments(parser: argparse.ArgumentParser) -> None:
+def add_arguments(parser: argparse.ArgumentParser, *, with_defaults: bool = True) -> None:
+    """The flags every armhand command takes. A command's sub-commands get them again with
+    `with_defaults=False`, so `armhand kin fk ... --connect X` works and a flag given before
+    the sub-command is not reset by the sub-parser's default."""
+
+    def default(value):
+        return value if with_defaults else argparse.SUPPRESS
+
     group = parser.add_argument_group("network (Zenoh)")
-    group.add_argument("--prefix", default=os.environ.get("ARMHAND_PREFIX", DEFAULT_PREFIX),
-                       help="key prefix of this cell (default %(default)s; env ARMHAND_PREFIX)")
-    group.add_argument("--connect", action="append", default=[], metavar="ENDPOINT",
+    group.add_argument("--prefix", default=default(os.environ.get("ARMHAND_PREFIX", DEFAULT_PREFIX)),
+                       help="key prefix of this cell (default armhand; env ARMHAND_PREFIX)")
+    group.add_argument("--connect", action="append", default=default([]), metavar="ENDPOINT",
                        help="Zenoh endpoint to connect to, e.g. tcp/192.168.1.10:7447 (repeatable)")
-    group.add_argument("--listen", action="append", default=[], metavar="ENDPOINT",
+    group.add_argument("--listen", action="append", default=default([]), metavar="ENDPOINT",
                        help="Zenoh endpoint to listen on, e.g. tcp/0.0.0.0:7447 (repeatable)")
-    group.add_argument("--no-multicast-scouting", action="store_true",
+    group.add_argument("--no-multicast-scouting", action="store_true", default=default(False),
                        help="do not discover peers by UDP multicast (use with --connect/--listen)")
-    group.add_argument("--zenoh-config", type=Path, metavar="FILE",
+    group.add_argument("--zenoh-config", type=Path, metavar="FILE", default=default(None),
                        help="Zenoh json5 config file; the flags above are applied on top of it")
-    group.add_argument("--mode", choices=("peer", "client", "router"), default=None,
+    group.add_argument("--mode", choices=("peer", "client", "router"), default=default(None),
                        help="Zenoh mode (default: the config file's, else peer)")
-    parser.add_argument("--config", type=Path, metavar="FILE", help="TOML service settings")
-    parser.add_argument("--log-level", choices=("debug", "info", "warning", "error"), default="info",
-                        help="log level (default %(default)s)")
+    parser.add_argument("--config", type=Path, metavar="FILE", default=default(None), help="TOML service settings")
+    parser.add_argument("--log-level", choices=("debug", "info", "warning", "error"), default=default("info"),
+                        help="log level (default info)")
 
 
 def build_config(

@@ -39,6 +39,10 @@ def _parser(command: Command, module) -> argparse.ArgumentParser:
     )
     module.add_arguments(parser)
     zenoh_config.add_arguments(parser)
+    for action in parser._actions:  # argparse has no public walk over sub-parsers
+        if isinstance(action, argparse._SubParsersAction):
+            for sub in action.choices.values():
+                zenoh_config.add_arguments(sub, with_defaults=False)
     return parser
 
 
@@ -67,6 +71,9 @@ def main(argv: list[str] | None = None) -> int:
         return int(module.run(args) or 0)
     except KeyboardInterrupt:
         return 130
+    except BrokenPipeError:  # `armhand ... | head`: the reader left, nothing more to say
+        sys.stderr.close()
+        return 0
 
 
 if __name__ == "__main__":

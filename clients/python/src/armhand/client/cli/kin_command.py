@@ -1,0 +1,154 @@
+"""`armhand kin ...`: the toolbox's fkinRV2A / ikinRV2A / fkinTALOS / ikinTALOS from the shell,
+answered by the kinematics service (or computed here with --local)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from armhand.client.cli.cli_support import fmt, numbers, print_matrix, run_with_cell
+
+HELP = "kinematics from the command line (fk, ik, duration, hand-fk, hand-ik)"
+DESCRIPTION = """Kinematics queries, as the MATLAB toolbox's fkinRV2A / ikinRV2A / fkinTALOS / ikinTALOS.
+
+  armhand kin fk 0 30 100 0 45 0 [--tool 0 0 120 0 0 0]     tool pose (4x4, MELFA vector, FL1)
+  armhand kin ik 300 0 400 180 0 180                        8x6 joint solutions by FL1
+  armhand kin duration mov --from 0 30 100 0 45 0 --to 300 0 400 180 0 180 --jovrd 50
+  armhand kin hand-fk FILE|20 numbers                        fingertips (five 4x4) and 5x5 gen coords
+  armhand kin hand-ik FILE                                   (below, above) joint matrices
+
+Joint matrices are 4x5 (rows q1..q4, columns fingers 1..5): 20 numbers row by row, or a
+JSON/TOML file holding {"q": [[...], ...]} (or "gen"/"T" for hand-ik). Angles in degrees,
+lengths in mm. By default the kinematics service answers (`armhand serve kin`); --local
+computes on this machine (needs armhand-kinematics installed)."""
+
+FL1_NAMES = ("LBF", "LBN", "LAF", "LAN", "RBF", "RBN", "RAF", "RAN")
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--local", action="store_true", help="compute here instead of asking the kinematics service")
+    parser.add_argument("--json", action="store_true", help="print the reply as JSON")
+    sub = parser.add_subparsers(dest="query", required=True, metavar="QUERY")
+    fk = sub.add_parser("fk", help="arm forward kinematics: 6 joint angles -> tool pose")
+    fk.add_argument("q", nargs=6, type=numbers, metavar="Q")
+    ik = sub.add_parser("ik", help="arm inverse kinematics: MELFA vector -> 8 postures")
+    ik.add_argument("target", nargs=6, type=numbers, metavar="X_Y_Z_A_B_C")
+    for p in (fk, ik):
+        p.add_argument("--tool", nargs=6, type=numbers, metavar="V", help="TOOL as a MELFA vector")
+        p.add_argument("--base", nargs=6, type=numbers, metavar="V", help="BASE as a MELFA vector")
+    duration = sub.add_parser("duration", help="predicted duration of a mov/mvs")
+    duration.add_argument("op", choices=("mov", "mvs"))
+    duration.add_argument("--from", dest="from_q", nargs=6, type=numbers, required=True, metavar="Q")
+    duration.add_argument("--to", dest="target", nargs=6, type=numbers, required=True, metavar="V")
+    for name in ("spd", "ovrd", "jovrd", "acc", "dec"):
+        duration.add_argument(f"--{name}", type=float)
+    hand_fk = sub.add_parser("hand-fk", help="hand forward kinematics: 4x5 joints -> fingertips")
+    hand_fk.add_argument("q", nargs="+", help="20 numbers (row by row) or a JSON/TOML file")
+    hand_ik = sub.add_parser("hand-ik", help="hand inverse kinematics: fingertips -> (below, above)")
+    hand_ik.add_argument("file", type=Path, help='JSON/TOML file with "T" (five 4x4) or "gen" (5x5)')
+
+
+def load_matrix_argument(values: list[str], key: str, shape: tuple[int, ...]) -> Any:
+    """20 numbers, or a JSON/TOML file holding `key`."""
+    if len(values) == 1 and Path(values[0]).exists():
+        document = _load_document(Path(values[0]))
+        if key not in document:
+            raise SystemExit(f"{values[0]}: no {key!r} in the file")
+        return document[key]
+    try:
+        flat = [float(v) for v in values]
+    except ValueError as error:
+        raise SystemExit(f"expected {int(np.prod(shape))} numbers or a file: {error}") from None
+    if len(flat) != int(np.prod(shape)):
+        raise SystemExit(f"expected {int(np.prod(shape))} numbers (a {'x'.join(map(str, shape))} matrix, row by row), got {len(flat)}")
+    return np.array(flat).reshape(shape).tolist()
+
+
+def _load_document(path: Path) -> dict:
+    text = path.read_text()
+    if path.suffix == ".toml":
+        import tomllib
+
+        return tomllib.loads(text)
+    return json.loads(text)
+
+
+def _request(args: argparse.Namespace) -> tuple[str, dict]:
+    if args.query == "fk":
+        return "arm_fk", {"q": args.q, "tool": args.tool, "base": args.base}
+    if args.query == "ik":
+        return "arm_ik", {"target": args.target, "tool": args.tool, "base": args.base}
+    if args.query == "duration":
+        speeds = {k: getattr(args, k) for k in ("spd", "ovrd", "jovrd", "acc", "dec") if getattr(args, k) is not None}
+        speeds = {k: (int(v) if k != "spd" else v) for k, v in speeds.items()}
+        return "arm_duration", {"from_q": args.from_q, "op": args.op, "target": args.target, **speeds}
+    if args.query == "hand-fk":
+        return "hand_fk", {"q": load_matrix_argument(args.q, "q", (4, 5))}
+    document = _load_document(args.file)
+    if "T" not in document and "gen" not in document:
+        raise SystemExit(f'{args.file}: needs "T" (five 4x4) or "gen" (5x5)')
+    return "hand_ik", {"T": document.get("T"), "gen": document.get("gen")}
+
+
+def show(query: str, reply: dict) -> None:
+    if query == "arm_fk":
+        print("T =")
+        print_matrix(reply["T"])
+        flag = reply["flag"]
+        print(f"pose (x, y, z, A, B, C) = {fmt(reply['pose'])}")
+        print(f"FL1 = {flag} ({FL1_NAMES[flag]})")
+    elif query == "arm_ik":
+        print(f"{'FL1':<9}" + "".join(f"{f'J{i}':>10}" for i in range(1, 7)))
+        for flag, row in enumerate(reply["q"]):
+            cells = "".join(f"{fmt(v):>10}" for v in row)
+            print(f"{flag} {FL1_NAMES[flag]:<7}{cells}")
+    elif query == "arm_duration":
+        print(f"{reply['seconds']:.3f} s")
+    elif query == "hand_fk":
+        for finger, T in enumerate(reply["T"], start=1):
+            print(f"finger {finger} tip in the palm frame:")
+            print_matrix(T)
+        print("generalised coordinates (rows X, Y, Z, f1, f2; columns fingers 1..5):")
+        print_matrix(reply["gen"])
+    else:
+        for name in ("below", "above"):
+            print(f"{name} (rows q1..q4, columns fingers 1..5):")
+            print_matrix(reply[name])
+
+
+def _local(method: str, body: dict) -> dict:
+    from armhand.kinematics.service import KinematicsService
+    from armhand.runtime import Refused
+    from armhand.schemas import decode, encode, kin
+
+    kinds = {"arm_fk": kin.ArmFkRequest, "arm_ik": kin.ArmIkRequest, "arm_duration": kin.ArmDurationRequest,
+             "hand_fk": kin.HandFkRequest, "hand_ik": kin.HandIkRequest}  # fmt: skip
+    service = KinematicsService()
+    request = decode(encode({k: v for k, v in body.items() if v is not None}), kinds[method])
+    try:
+        import msgspec
+
+        return msgspec.to_builtins(getattr(service, method)(request))
+    except Refused as error:
+        print(f"refused ({error.code}): {error.message}", file=sys.stderr)
+        raise SystemExit(1) from None
+
+
+def run(args: argparse.Namespace) -> int:
+    method, body = _request(args)
+    if args.local:
+        reply = _local(method, body)
+        print(json.dumps(reply)) if args.json else show(method, reply)
+        return 0
+
+    async def action(cell) -> int:
+        reply = await getattr(cell.kin, method)(**body)
+        print(json.dumps(reply)) if args.json else show(method, reply)
+        return 0
+
+    return run_with_cell(args, action, "kin")

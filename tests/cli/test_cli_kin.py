@@ -1,0 +1,62 @@
+"""`armhand serve kin` and `armhand kin ...` as real processes over loopback Zenoh."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import time
+
+import pytest
+
+CLI = [sys.executable, "-m", "armhand.client.cli.main"]
+
+
+def armhand(*args: str, timeout: float = 60) -> subprocess.CompletedProcess:
+    return subprocess.run([*CLI, *args], capture_output=True, text=True, timeout=timeout)
+
+
+def test_help_lists_every_subcommand_and_marks_the_unbuilt_ones():
+    result = armhand("--help")
+    assert result.returncode == 0
+    for name in ("demo", "up", "sim cr1", "sim ssc32", "sim vision", "serve arm", "serve hand", "serve kin",
+                 "serve coord", "arm", "hand", "kin", "state", "monitor", "record", "router", "bench"):
+        assert f"  {name} " in result.stdout
+    assert "not built yet" in result.stdout
+    unknown = armhand("teleport")
+    assert unknown.returncode == 2 and "unknown command" in unknown.stderr
+
+
+@pytest.fixture
+def kin_service(zenoh_endpoint):
+    process = subprocess.Popen(
+        [*CLI, "serve", "kin", "--prefix", "armhand-cli", "--listen", zenoh_endpoint, "--no-multicast-scouting"],
+        stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+    )
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline:  # ready once it answers
+        probe = armhand("kin", "fk", "0", "30", "100", "0", "45", "0", *flags(zenoh_endpoint), timeout=30)
+        if probe.returncode == 0:
+            break
+        time.sleep(0.3)
+    yield zenoh_endpoint
+    process.terminate()
+    assert process.wait(10) == 0
+
+
+def flags(endpoint: str) -> list[str]:
+    return ["--prefix", "armhand-cli", "--connect", endpoint, "--no-multicast-scouting"]
+
+
+def test_kin_fk_ik_and_refusal_through_the_service(kin_service):
+    fk = armhand("kin", "fk", "0", "30", "100", "0", "45", "0", *flags(kin_service))
+    assert fk.returncode == 0, fk.stderr
+    assert "FL1 = 7 (RAN)" in fk.stdout and "507.482" in fk.stdout
+    ik = armhand("kin", "ik", "300", "0", "400", "180", "0", "180", *flags(kin_service))
+    assert ik.returncode == 0 and "7 RAN" in ik.stdout
+    refused = armhand("kin", "fk", "0", "0", "300", "0", "0", "0", *flags(kin_service))
+    assert refused.returncode == 1 and "refused (out_of_range): J3 = 300" in refused.stderr
+
+
+def test_kin_without_a_service_says_so():
+    result = armhand("kin", "fk", "0", "30", "100", "0", "45", "0", "--prefix", "nobody-here", "--no-multicast-scouting")
+    assert result.returncode == 3 and "no kin service" in result.stderr
