@@ -187,3 +187,70 @@ def test_unplug_reports_disconnected_refuses_and_reconnects(tmp_path, zenoh_endp
             assert cell.sim.pulse(CAL.channel_of(2, 2)) == CAL.check_joints(q).pulses[CAL.channel_of(2, 2)]
 
     run(body())
+
+
+def test_client_state_and_subscribe(tmp_path, zenoh_endpoint):
+    async def body():
+        async with hand_cell(tmp_path, zenoh_endpoint) as cell:
+            events: list[dict] = []
+            cell.client.hand.subscribe(events.append, events=True)
+            state = await cell.client.hand.state()
+            assert state["connected"] and len(state["q"]) == 4
+            q = np.full((4, 5), NAN)
+            q[2, 4] = 40.0
+            await cell.client.hand.move(q, ms=150)
+            await cell.client.hand.wait_stop(timeout_s=5)
+            await asyncio.sleep(0.3)
+            kinds = [e["kind"] for e in events]
+            assert "started" in kinds and "done" in kinds
+            seqs = [e["seq"] for e in events]
+            assert seqs == sorted(seqs) and len(set(seqs)) == len(seqs)
+            latest = await cell.client.hand.state()
+            assert latest["q"][2][4] == pytest.approx(40.0, abs=0.6)
+
+    run(body())
+
+
+def test_cli_movehand_from_20_numbers_and_a_file(tmp_path, zenoh_endpoint):
+    import subprocess
+    import sys
+
+    flags = ["--prefix", "armhand-test", "--connect", zenoh_endpoint, "--no-multicast-scouting"]
+    cli = [sys.executable, "-m", "armhand.client.cli.main", "hand"]
+
+    def call(*args):
+        return subprocess.run([*cli, *args, *flags], capture_output=True, text=True, timeout=60)
+
+    async def body():
+        async with hand_cell(tmp_path, zenoh_endpoint) as cell:
+            loop = asyncio.get_running_loop()
+            numbers = "nan nan nan nan nan  nan 45 nan nan nan  nan nan nan nan nan  nan nan nan nan nan".split()
+            result = await loop.run_in_executor(None, lambda: call("move", *numbers, "--ms", "100"))
+            assert result.returncode == 0, result.stderr
+            assert "accepted: 100 ms" in result.stdout
+            await cell.client.hand.wait_stop(timeout_s=5)
+            channel = CAL.channel_of(2, 2)
+            assert cell.sim.pulse(channel) == CAL.joint(2, 2).angle_to_pulse(45.0)
+
+            grasp = tmp_path / "grasp.toml"
+            grasp.write_text("q = [[0, 0, 0, 0, 0], [90, 90, 90, 90, 0], [nan, nan, nan, nan, nan], [nan, nan, nan, nan, nan]]\n")
+            refused = await loop.run_in_executor(None, lambda: call("move", str(grasp)))
+            assert refused.returncode == 1 and "refused (out_of_range)" in refused.stderr and "finger 1 (index) q2" in refused.stderr
+            clamped = await loop.run_in_executor(None, lambda: call("move", str(grasp), "--clamp", "--ms", "100"))
+            assert clamped.returncode == 0 and "clamped finger 1 q2: 90.00 -> 72" in clamped.stdout
+            limits = await loop.run_in_executor(None, lambda: call("limits"))
+            assert limits.returncode == 0 and "lo (rows q1..q4" in limits.stdout
+
+    run(body())
+
+
+def test_hand_bench_measures_something_plausible():
+    from armhand.hand.bench import format_rows, run_hand_bench
+
+    rows = run_hand_bench(moves=10, state_seconds=0.5)
+    by_name = {r["measure"]: r for r in rows}
+    rate = by_name["HandState rate"]
+    assert 20 < rate["value"] <= rate["reference"] * 1.05  # never faster than the wire allows
+    reply = by_name["move: request -> reply (p50)"]
+    assert reply["value"] >= reply["reference"]  # a reply needs the move's wire time at least
+    assert "HandState rate" in format_rows(rows)

@@ -6,15 +6,12 @@ from __future__ import annotations
 from typing import Any
 
 from armhand.client.connection import Connection
+from armhand.client.device import DeviceClient
 
 
-class HandClient:
+class HandClient(DeviceClient):
     def __init__(self, connection: Connection) -> None:
-        self._c = connection
-        self._key = connection.keys.hand_cmd
-
-    async def command(self, op: str, timeout: float | None = None, **fields: Any) -> dict[str, Any]:
-        return await self._c.call(self._key, {"op": op, **fields}, timeout=timeout)
+        super().__init__(connection, "hand")
 
     async def move(self, q: Any, ms: int | None = None, clamp: bool = False, mode: str | None = None) -> dict[str, Any]:
         """MOVEHAND: one group move of every joint given; refused out_of_range unless clamp."""

@@ -25,6 +25,7 @@ from armhand.schemas import ops_of
 from armhand.schemas.events import Event
 
 QP_RESOLUTION_US = 10
+POLL_CHUNK = 8  # channels per QP exchange: at 115200 a command waits <= ~4 ms for the line
 DEFAULT_MS = 1000
 
 
@@ -82,13 +83,34 @@ class HandServer:
 
     # -- polling ------------------------------------------------------------------------
 
-    async def _query(self, link: SerialLink) -> tuple[bool, dict[int, int]]:
+    async def _query(self, link: SerialLink, channels: tuple[int, ...] | None = None,
+                     with_moving: bool = True) -> tuple[bool | None, dict[int, int]]:
         parser = ReplyParser()
-        request = parser.send(QueryMoving()) + parser.send(QueryPulses(self.channels))
+        channels = self.channels if channels is None else channels
+        request = (parser.send(QueryMoving()) if with_moving else b"") + parser.send(QueryPulses(channels))
         link.write(request)
-        answer = await link.read_exactly(1 + len(self.channels), timeout=0.2 + 3 * self.framing.wire_time_s(len(request) + 17))
-        moving_reply, pulses_reply = parser.feed(answer)
-        return moving_reply.moving, dict(pulses_reply.pulses)
+        expected = len(channels) + (1 if with_moving else 0)
+        answer = await link.read_exactly(expected, timeout=0.2 + 3 * self.framing.wire_time_s(len(request) + expected))
+        replies = parser.feed(answer)
+        moving = replies[0].moving if with_moving else None
+        return moving, dict(replies[-1].pulses)
+
+    async def _poll_cycle(self) -> tuple[bool, dict[int, int]]:
+        """One state cycle in a few short exchanges, so that a command waits at most one
+        short exchange for the line (not a whole 16-channel QP line)."""
+        pulses: dict[int, int] = {}
+        moving = False
+        for i in range(0, len(self.channels), POLL_CHUNK):
+            chunk = self.channels[i : i + POLL_CHUNK]
+            first = i == 0
+
+            async def talk(link: SerialLink, chunk=chunk, first=first):
+                return await self._query(link, chunk, with_moving=first)
+
+            chunk_moving, chunk_pulses = await self.link.exchange(talk, poll=True)
+            moving = chunk_moving if first else moving
+            pulses.update(chunk_pulses)
+        return bool(moving), pulses
 
     async def _poll_forever(self) -> None:
         loop = asyncio.get_running_loop()
@@ -99,7 +121,7 @@ class HandServer:
                 await asyncio.sleep(0.2)
                 continue
             try:
-                moving, pulses = await self.link.exchange(self._query, poll=True)
+                moving, pulses = await self._poll_cycle()
             except (NotConnected, SerialTimeout, ValueError) as error:
                 self.node.log.debug("poll_failed", error=str(error))
                 await asyncio.sleep(0.05)

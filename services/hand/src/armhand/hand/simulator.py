@@ -98,6 +98,11 @@ class Ssc32Simulator:
         await self.stop()
 
     @property
+    def pty(self) -> PtyLink:
+        """The pseudo-terminal link (its `input_tap` sees raw arrivals, for benchmarks)."""
+        return self._link
+
+    @property
     def path(self) -> str:
         return self._link.path
 

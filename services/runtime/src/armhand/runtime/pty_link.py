@@ -95,6 +95,8 @@ class PtyLink:
         self.link_path = Path(link_path) if link_path is not None else None
         self._on_data = on_data
         self._pace_input = pace_input
+        # Benchmarks and fault tests watch raw arrivals here: (bytes, loop time on arrival).
+        self.input_tap: Callable[[bytes, float], None] | None = None
         self._master: int | None = None
         self._slave: int | None = None
         self._slave_path: str | None = None
@@ -209,6 +211,8 @@ class PtyLink:
             raise
         if not data:
             return
+        if self.input_tap is not None:
+            self.input_tap(data, self._loop.time())
         if not self._pace_input:
             self._on_data(data)
             return

@@ -33,7 +33,7 @@ def add_arguments(parser: argparse.ArgumentParser, *, with_defaults: bool = True
                        help="do not discover peers by UDP multicast (use with --connect/--listen)")
     group.add_argument("--zenoh-config", type=Path, metavar="FILE", default=default(None),
                        help="Zenoh json5 config file; the flags above are applied on top of it")
-    group.add_argument("--mode", choices=("peer", "client", "router"), default=default(None),
+    group.add_argument("--zenoh-mode", choices=("peer", "client", "router"), default=default(None),
                        help="Zenoh mode (default: the config file's, else peer)")
     parser.add_argument("--config", type=Path, metavar="FILE", default=default(None), help="TOML service settings")
     parser.add_argument("--log-level", choices=("debug", "info", "warning", "error"), default=default("info"),
@@ -66,7 +66,7 @@ def config_from_args(args: argparse.Namespace) -> zenoh.Config:
         listen=args.listen,
         multicast_scouting=not args.no_multicast_scouting,
         config_file=args.zenoh_config,
-        mode=args.mode,
+        mode=args.zenoh_mode,
     )
 
 

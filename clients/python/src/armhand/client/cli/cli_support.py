@@ -24,7 +24,7 @@ async def open_cell(args: argparse.Namespace, name: str = "cli") -> Cell:
     node = await open_node(
         prefix=args.prefix, connect=args.connect, listen=args.listen,
         multicast_scouting=not args.no_multicast_scouting, zenoh_config=args.zenoh_config,
-        mode=args.mode, name=name,
+        mode=args.zenoh_mode, name=name,
     )  # fmt: skip
     return Cell(node)
 
