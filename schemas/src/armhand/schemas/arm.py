@@ -14,6 +14,11 @@ Percent = Annotated[int, Meta(ge=1, le=100, description="percent, 1..100")]
 AccelPercent = Annotated[int, Meta(ge=1, le=400, description="percent, 1..400 (100 = 0.2 s to full speed)")]
 Spd = Annotated[float, Meta(gt=0, le=3500, description="linear tool speed, mm/s, up to 3500")]
 TimeoutS = Annotated[float, Meta(gt=0, le=3600, description="seconds")]
+StartAt = Annotated[
+    float,
+    Meta(gt=0, description="extension: UNIX time (s) at which the move must start on the device; the server "
+         "prepares, holds the line and sends the move so that it arrives then (synchronised arm+hand steps)"),
+]
 
 
 class Alarm(msgspec.Struct, kw_only=True):
@@ -105,6 +110,7 @@ class Mov(Command, tag="mov"):
     target: PositionTarget
     flag: Flag | None = None
     mode: Mode | None = None
+    start_at: StartAt | None = None
 
     def __post_init__(self) -> None:
         checks.position_target("target", self.target)
@@ -117,6 +123,7 @@ class Mvs(Mov, tag="mvs"):
 class Mvj(Command, tag="mvj"):
     target: str | list[float]
     mode: Mode | None = None
+    start_at: StartAt | None = None
 
     def __post_init__(self) -> None:
         checks.joint_target("target", self.target)
@@ -128,6 +135,7 @@ class Mvt(Command, tag="mvt"):
     target: PositionTarget
     straight: bool = False
     mode: Mode | None = None
+    start_at: StartAt | None = None
 
     def __post_init__(self) -> None:
         checks.position_target("target", self.target)
@@ -136,6 +144,7 @@ class Mvt(Command, tag="mvt"):
 class Mvr(Command, tag="mvr"):
     targets: Annotated[list[PositionTarget], Meta(min_length=3, max_length=3, description="three positions")]
     mode: Mode | None = None
+    start_at: StartAt | None = None
 
     def __post_init__(self) -> None:
         for i, target in enumerate(self.targets):

@@ -2,26 +2,62 @@
 
 from __future__ import annotations
 
-from typing import Annotated
+from typing import Annotated, Literal
 
 import msgspec
 from msgspec import Meta
 
 from armhand.schemas.arm import ArmCommand
-from armhand.schemas.common import Command, Message, Reply
+from armhand.schemas import checks
+from armhand.schemas.common import Command, Flag, Message, Reply, Vec6
 from armhand.schemas.hand import HandCommand
 
 
+class VisionTarget(msgspec.Struct, kw_only=True, forbid_unknown_fields=True):
+    """Extension: take the arm's target from the latest detection of `label`.
+
+    The object's pose (camera frame) goes to the world through the camera's configured
+    extrinsics, then `offset` (a MELFA vector in the object frame, default: the grasp offset
+    of the step's hand shape) gives the palm target. Detections older than the coordinator's
+    `max_age_s` are refused."""
+
+    label: Annotated[str, Meta(min_length=1, max_length=64)]
+    camera: str | None = None
+    offset: Vec6 | None = None
+    op: Literal["mov", "mvs"] = "mov"
+    flag: Flag | None = None
+
+    def __post_init__(self) -> None:
+        if self.offset is not None:
+            checks.finite("offset", self.offset)
+
+
 class Step(msgspec.Struct, kw_only=True, forbid_unknown_fields=True):
+    """One step: an arm part, a hand part, or both.
+
+    Extensions: `pose` (a named arm pose: MOV to it), `shape` (a named hand shape: a hand
+    move to it) and `vision` (the arm target from a detection) stand in for `arm` / `hand`
+    and are resolved by the coordinator before the sequence starts."""
+
+    name: str | None = None
     arm: ArmCommand | None = None
     hand: HandCommand | None = None
+    pose: str | None = None
+    shape: str | None = None
+    vision: VisionTarget | None = None
     sync: bool | None = None
     """Default true when both parts are present: start together, finish together."""
     settle_ms: Annotated[int, Meta(ge=0, le=600_000)] = 0
 
     def __post_init__(self) -> None:
-        if self.arm is None and self.hand is None:
-            raise ValueError("a step needs an arm part, a hand part, or both")
+        arm_parts = sum(x is not None for x in (self.arm, self.pose, self.vision))
+        hand_parts = sum(x is not None for x in (self.hand, self.shape))
+        if arm_parts > 1:
+            raise ValueError("give at most one of arm, pose and vision in a step")
+        if hand_parts > 1:
+            raise ValueError("give at most one of hand and shape in a step")
+        if arm_parts + hand_parts == 0:
+            raise ValueError("a step needs an arm part (arm, pose or vision), a hand part (hand or shape), or both")
 
 
 class Sequence(msgspec.Struct, kw_only=True, forbid_unknown_fields=True):

@@ -8,7 +8,7 @@ import msgspec
 from msgspec import Meta
 
 from armhand.schemas import checks
-from armhand.schemas.arm import Acquire, Release, TimeoutS
+from armhand.schemas.arm import Acquire, Release, StartAt, TimeoutS
 from armhand.schemas.common import Command, HandJoints, Message, Mode, Reply
 
 DurationMs = Annotated[int, Meta(ge=0, le=65535, description="move duration, ms (SSC-32 T, up to 65535)")]
@@ -32,6 +32,7 @@ class Move(Command, tag="move"):
     ms: DurationMs | None = None
     clamp: bool = False
     mode: Mode | None = None
+    start_at: StartAt | None = None
 
     def __post_init__(self) -> None:
         # NaN and nil both mean "leave that joint"; only infinities are wrong here.

@@ -48,6 +48,7 @@ class BlockingCell:
         self.arm = _Blocking(self._cell.arm, self._loop)
         self.hand = _Blocking(self._cell.hand, self._loop)
         self.kin = _Blocking(self._cell.kin, self._loop)
+        self.coord = _Blocking(self._cell.coord, self._loop)
 
     @property
     def cell(self) -> Cell:

@@ -12,6 +12,7 @@ from typing import Any
 
 from armhand.client.arm import ArmClient
 from armhand.client.connection import Connection, open_node
+from armhand.client.coord import CoordClient
 from armhand.client.hand import HandClient
 from armhand.client.kin import KinClient
 from armhand.runtime import Node
@@ -24,6 +25,7 @@ class Cell:
         self.arm = ArmClient(self.connection)
         self.hand = HandClient(self.connection)
         self.kin = KinClient(self.connection)
+        self.coord = CoordClient(self.connection)
 
     @classmethod
     async def open(cls, timeout: float = 10.0, **network: Any) -> Cell:

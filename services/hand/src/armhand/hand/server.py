@@ -19,6 +19,7 @@ from armhand.hand.calibration import HandCalibration
 from armhand.hand.protocol import GroupMove, QueryMoving, QueryPulses, QueryVersion, ReplyParser, StopServo, encode
 from armhand.runtime import Node, Refused
 from armhand.runtime.device_link import DeviceLink, NotConnected
+from armhand.runtime.sync_start import check_start_at, sleep_until_send
 from armhand.runtime.serial_link import LineFraming, SerialLink, SerialTimeout
 from armhand.schemas import hand as msg
 from armhand.schemas import ops_of
@@ -209,7 +210,7 @@ class HandServer:
         ms = self.default_ms if command.ms is None else command.ms
         self._require_link()
         await self._gate(command.mode)
-        await self._send_move(GroupMove.from_pulses(check.pulses, time_ms=ms), "move")
+        await self._send_move(GroupMove.from_pulses(check.pulses, time_ms=ms), "move", command.start_at)
         return msg.HandMoveReply(clamped=clamped, ms=ms)
 
     async def move_pulses(self, command: msg.MovePulses) -> msg.HandMoveReply:
@@ -226,13 +227,16 @@ class HandServer:
         await self._send_move(GroupMove.from_pulses(pulses, time_ms=command.ms), "move_pulses")
         return msg.HandMoveReply(ms=command.ms)
 
-    async def _send_move(self, move: GroupMove, op: str) -> None:
+    async def _send_move(self, move: GroupMove, op: str, start_at: float | None = None) -> None:
         # The SSC-32 does not answer a move; a Q right behind it is the controller's
         # acknowledgement that it took the line (and says whether anything moves).
         parser = ReplyParser()
-        line = encode(move) + parser.send(QueryMoving())
+        move_line = encode(move)
+        line = move_line + parser.send(QueryMoving())
+        check_start_at(start_at)
 
         async def write(link: SerialLink) -> bool:
+            await sleep_until_send(start_at, self.framing.wire_time_s(len(move_line)))  # holding the line
             link.write(line)
             answer = await link.read_exactly(1, timeout=0.2 + 3 * self.framing.wire_time_s(len(line) + 1))
             return parser.feed(answer)[0].moving

@@ -41,6 +41,7 @@ COMMANDS: tuple[Command, ...] = (
     Command(("serve", "coord"), "armhand.coordinator.serve_command", "coordinator (synchronised arm+hand sequences)", 7, "armhand-coordinator"),
     Command(("arm",), "armhand.client.cli.arm_command", "one-shot arm commands (MOV, MVS, SPD, GETPOSITION, ...)", 4, "armhand-client"),
     Command(("hand",), "armhand.client.cli.hand_command", "one-shot hand commands (MOVEHAND, limits, ...)", 5, "armhand-client"),
+    Command(("coord",), "armhand.client.cli.coord_command", "run, stop and watch sequences (pick-and-place, documents)", 7, "armhand-client"),
     Command(("kin",), "armhand.client.cli.kin_command", "kinematics from the command line (fk, ik, hand fk/ik)", 3, "armhand-client"),
     Command(("state",), "armhand.client.cli.state_command", "print the cell's live state", 4, "armhand-client"),
     Command(("monitor",), "armhand.client.monitor.monitor_command", "live Rerun view of the cell", 6, "armhand-client[monitor]"),

@@ -1,0 +1,177 @@
+"""Resolve and check a whole sequence before the first move.
+
+Every step's named pose, hand shape and vision target becomes a plain device command; the
+arm's path is followed through the motion model from the joints the arm will have at that
+step (so reachability, joint limits and durations are known up front); hand matrices are
+checked against the usable ranges the hand server reports. Any problem refuses the whole
+sequence, naming the step."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import msgspec
+import numpy as np
+
+from armhand.coordinator.cell_config import CellConfig, CellConfigError
+from armhand.coordinator.vision import VisionTracker
+from armhand.kinematics import RV2A, OutOfRangeError, UnreachableError, as_transform, matrix_to_xyzabc, xyzabc_to_matrix
+from armhand.kinematics.motion import MotionParams, plan, track_joints
+from armhand.runtime import Refused
+from armhand.schemas.coord import Sequence, Step
+
+MOTION_OPS = {"mov", "mvs", "mvj", "mvt", "mvr", "mvr2", "mvr3", "mvc"}
+PATH_SAMPLES = 50
+
+
+@dataclass
+class ArmStart:
+    """What the plan starts from: the arm's state when the sequence is run."""
+
+    q: np.ndarray
+    tool: Any = None
+    base: Any = None
+    params: MotionParams = field(default_factory=MotionParams)
+
+
+@dataclass(frozen=True)
+class PlannedStep:
+    index: int
+    name: str
+    arm: dict[str, Any] | None
+    hand: dict[str, Any] | None
+    sync: bool
+    settle_ms: int
+    arm_seconds: float  # predicted duration of the arm part (0 when it does not move)
+    hand_ms: int | None
+
+    @property
+    def seconds(self) -> float:
+        hand_s = (self.hand_ms or 0) / 1000.0 if self.hand else 0.0
+        return max(self.arm_seconds, hand_s) + self.settle_ms / 1000.0
+
+
+def _step_error(index: int, step: Step, code: str, reason: str) -> Refused:
+    label = f"step {index + 1}" + (f" ({step.name})" if step.name else "")
+    return Refused(code, f"{label}: {reason}; nothing was moved")
+
+
+class Planner:
+    def __init__(self, cell: CellConfig, vision: VisionTracker, robot: RV2A | None = None) -> None:
+        self.cell = cell
+        self.vision = vision
+        self.robot = robot or RV2A()
+
+    def plan(self, sequence: Sequence, start: ArmStart, hand_lo: np.ndarray | None, hand_hi: np.ndarray | None) -> list[PlannedStep]:
+        q, tool, base, params = np.array(start.q, dtype=float), start.tool, start.base, start.params
+        planned = []
+        for index, step in enumerate(sequence.steps):
+            try:
+                arm = self._arm_command(step)
+                hand = self._hand_command(step, hand_lo, hand_hi)
+            except (CellConfigError, ValueError) as error:
+                raise _step_error(index, step, "bad_request", str(error)) from None
+            except Refused as error:
+                raise _step_error(index, step, error.code, error.message) from None
+            seconds = 0.0
+            if arm is not None:
+                op = arm["op"]
+                if op in MOTION_OPS:
+                    try:
+                        seconds, q = self._follow(op, arm, q, tool, base, params)
+                    except UnreachableError as error:
+                        raise _step_error(index, step, "unreachable", str(error)) from None
+                    except OutOfRangeError as error:
+                        raise _step_error(index, step, "out_of_range", str(error)) from None
+                    except ValueError as error:
+                        raise _step_error(index, step, "bad_request", str(error)) from None
+                elif op == "tool":
+                    tool = _frame(arm["target"], "P_NTOOL")
+                elif op == "base":
+                    base = _frame(arm["target"], "P_NBASE")
+                elif op in ("spd", "ovrd", "jovrd", "accel"):
+                    params = _with_setting(params, arm)
+            sync = step.sync if step.sync is not None else (arm is not None and hand is not None)
+            hand_ms = None
+            if hand is not None:
+                hand_ms = hand.get("ms")
+                if hand_ms is None:
+                    hand_ms = int(round(seconds * 1000)) if sync and seconds > 0 else 1000
+                    hand = {**hand, "ms": hand_ms}
+            planned.append(PlannedStep(index, step.name or f"step {index + 1}", arm, hand, sync, step.settle_ms, seconds, hand_ms))
+        return planned
+
+    # -- parts --------------------------------------------------------------------------
+
+    def _arm_command(self, step: Step) -> dict[str, Any] | None:
+        if step.arm is not None:
+            return msgspec.to_builtins(step.arm)
+        if step.pose is not None:
+            return self.cell.pose(step.pose).command()
+        if step.vision is not None:
+            target = step.vision
+            offset = target.offset
+            if offset is None:
+                shape = step.shape or self.cell.pick_shape
+                offset = self.cell.grasp_offset(shape)
+            seen = self.vision.find(target.label, target.camera)
+            palm = seen.world @ xyzabc_to_matrix(np.asarray(offset, dtype=float))
+            command: dict[str, Any] = {"op": target.op, "target": matrix_to_xyzabc(palm).tolist()}
+            if target.flag is not None:
+                command["flag"] = target.flag
+            return command
+        return None
+
+    def _hand_command(self, step: Step, lo: np.ndarray | None, hi: np.ndarray | None) -> dict[str, Any] | None:
+        if step.hand is not None:
+            command = msgspec.to_builtins(step.hand)
+        elif step.shape is not None:
+            command = {"op": "move", "q": self.cell.shape(step.shape)}
+        else:
+            return None
+        if command["op"] == "move" and lo is not None and not command.get("clamp"):
+            q = np.array([[np.nan if v is None else v for v in row] for row in command["q"]], dtype=float)
+            bad = ~np.isnan(q) & ((q < lo - 1e-9) | (q > hi + 1e-9))
+            for j, f in zip(*np.nonzero(bad)):
+                raise Refused("out_of_range", f"hand finger {f + 1} q{j + 1} = {q[j, f]:g} deg is outside its usable range "
+                              f"{lo[j, f]:.4g}..{hi[j, f]:.4g} deg")
+        return command
+
+    def _follow(self, op: str, arm: dict, q: np.ndarray, tool: Any, base: Any, params: MotionParams) -> tuple[float, np.ndarray]:
+        """Duration of the move and the joints it ends at; raises if it cannot be made."""
+        target = arm["target"]
+        if isinstance(target, str) or (op in ("mvr", "mvr2", "mvr3", "mvc") and any(isinstance(t, str) for t in target)):
+            raise ValueError(f"{op} to variable {target!r} cannot be checked or timed here; give a vector or a 4x4")
+        if op == "mvt":  # relative to the current tool frame
+            T0, _ = self.robot.fk(q, tool=tool, base=base)
+            op, target = ("mvs" if arm.get("straight") else "mov"), T0 @ as_transform(np.asarray(target, dtype=float))
+        else:
+            target = np.asarray(target, dtype=float)
+        motion = plan(op, q, target, params, self.robot, tool, base, arm.get("flag"))
+        if op in ("mov", "mvj"):
+            return motion.duration, motion.sample(motion.duration)
+        t = np.linspace(0.0, motion.duration, PATH_SAMPLES)
+        track = track_joints(motion, t, q, self.robot, tool, base)
+        if track.first_invalid is not None:
+            raise UnreachableError(f"the {op} path leaves the workspace or a joint limit {t[track.first_invalid]:.2f} s into the move")
+        return motion.duration, track.q[-1]
+
+
+def _frame(target: Any, reset_name: str) -> Any:
+    if isinstance(target, str):
+        if target == reset_name:
+            return None
+        raise ValueError(f"a {reset_name[2:].lower()} given as variable {target!r} cannot be followed here; give a vector or a 4x4")
+    return np.asarray(target, dtype=float)
+
+
+def _with_setting(params: MotionParams, command: dict[str, Any]) -> MotionParams:
+    op = command["op"]
+    values = dict(spd=params.spd, ovrd=params.ovrd, jovrd=params.jovrd, acc=params.acc, dec=params.dec, rot_spd=params.rot_spd)
+    if op == "accel":
+        values["acc"] = command["acc"]
+        values["dec"] = command.get("dec") or command["acc"]
+    else:
+        values[op] = command["value"]
+    return MotionParams(**values)

@@ -1,0 +1,40 @@
+"""`armhand serve coord`: the coordinator."""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import sys
+from pathlib import Path
+
+from armhand.coordinator.cell_config import CellConfigError, load_cell_config
+from armhand.coordinator.service import Coordinator
+from armhand.runtime import Node, run_service
+from armhand.runtime.zenoh_config import settings_from_args
+
+HELP = "coordinator (synchronised arm+hand sequences)"
+DESCRIPTION = """Run sequences of synchronised arm+hand steps: P/coord/cmd (run, stop, status),
+progress on P/coord/state, events on P/coord/event. Named poses, hand shapes, grasp
+offsets and camera extrinsics come from the cell file (--cell; default: the packaged
+cell.toml). Stored sequences: `pick` / `pick:<label>` (pick-and-place of what vision sees)
+and every .toml/.json in --sequences DIR (by file name)."""
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--cell", help="cell description TOML (default: packaged cell.toml)")
+    parser.add_argument("--sequences", type=Path, metavar="DIR", help="folder of stored sequences (.toml/.json)")
+
+
+def run(args: argparse.Namespace) -> int:
+    settings = settings_from_args(args, "coord")
+    try:
+        cell = load_cell_config(args.cell or settings.get("cell"))
+    except (OSError, CellConfigError) as error:
+        print(f"armhand serve coord: {error}", file=sys.stderr)
+        return 2
+    sequences = args.sequences or (Path(settings["sequences"]) if "sequences" in settings else None)
+
+    async def main(node: Node, stop: asyncio.Event) -> None:
+        await Coordinator(node, cell, sequences).run(stop)
+
+    return run_service(args, "coord", main)

@@ -1,0 +1,139 @@
+"""Start a cell's processes and keep them until stopped: what `armhand up` and
+`armhand demo` run.
+
+The supervisor itself holds a Zenoh session in router mode on loopback; every service is
+its own process connecting to it as a client (Zenoh 1.9+ peers do not relay for each
+other, so one router joins them). Ctrl-C / SIGTERM stops the children in reverse order."""
+
+from __future__ import annotations
+
+import asyncio
+import os
+import signal
+import socket
+import sys
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from armhand.runtime import Node
+from armhand.runtime.zenoh_config import build_config
+from armhand.schemas import KeySpace
+
+CLI = [sys.executable, "-m", "armhand.client.cli.main"]
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+@dataclass
+class Child:
+    name: str
+    argv: list[str]
+    ready_word: str | None = None  # a line containing it on stdout means ready (simulators)
+    process: asyncio.subprocess.Process | None = None
+    output: list[str] = field(default_factory=list)
+
+
+class Supervisor:
+    def __init__(self, prefix: str, endpoint: str | None = None, log_level: str = "warning", workdir: Path | None = None) -> None:
+        self.prefix = prefix
+        self.endpoint = endpoint or f"tcp/127.0.0.1:{free_port()}"
+        self.log_level = log_level
+        self.workdir = workdir or Path(tempfile.mkdtemp(prefix="armhand-cell-"))
+        self.children: list[Child] = []
+        self.router: Node | None = None
+
+    @property
+    def client_flags(self) -> list[str]:
+        return ["--prefix", self.prefix, "--connect", self.endpoint, "--no-multicast-scouting", "--zenoh-mode", "client"]
+
+    async def start_router(self) -> Node:
+        config = build_config(listen=[self.endpoint], multicast_scouting=False, mode="router")
+        self.router = await Node.open(config, KeySpace(self.prefix), "router")
+        return self.router
+
+    async def spawn(self, name: str, *args: str, ready_word: str | None = None, network: bool = True) -> Child:
+        argv = [*CLI, *args, *(self.client_flags if network else []), "--log-level", self.log_level]
+        child = Child(name, argv, ready_word)
+        child.process = await asyncio.create_subprocess_exec(
+            *argv, stdin=asyncio.subprocess.DEVNULL, stdout=asyncio.subprocess.PIPE, stderr=asyncio.subprocess.STDOUT,
+            env=dict(os.environ, PYTHONUNBUFFERED="1"),
+        )
+        self.children.append(child)
+        if ready_word:
+            async with asyncio.timeout(60):
+                while True:
+                    line = (await child.process.stdout.readline()).decode(errors="replace")
+                    if not line:
+                        raise RuntimeError(f"{name} exited while starting:\n" + "".join(child.output))
+                    child.output.append(line)
+                    if ready_word in line:
+                        break
+        asyncio.get_running_loop().create_task(self._drain(child))
+        return child
+
+    async def _drain(self, child: Child) -> None:
+        """Keep the child's output (its last lines explain a crash) without blocking it."""
+        assert child.process is not None
+        while line := await child.process.stdout.readline():
+            child.output.append(line.decode(errors="replace"))
+            del child.output[:-200]
+
+    async def wait_alive(self, services: list[str], timeout: float = 90.0) -> None:
+        assert self.router is not None
+        wanted = {self.router.keys.alive(s) for s in services}
+        async with asyncio.timeout(timeout):
+            while True:
+                present = set(await self.router.alive(self.router.keys.alive("*"), timeout=1.0))
+                if wanted <= present:
+                    return
+                for child in self.children:
+                    if child.process and child.process.returncode is not None:
+                        raise RuntimeError(f"{child.name} exited with {child.process.returncode}:\n" + "".join(child.output[-20:]))
+                await asyncio.sleep(0.2)
+
+    def crashed(self) -> list[Child]:
+        return [c for c in self.children if c.process and c.process.returncode not in (None, 0)]
+
+    async def stop(self) -> None:
+        for child in reversed(self.children):
+            if child.process and child.process.returncode is None:
+                child.process.send_signal(signal.SIGTERM)
+        for child in reversed(self.children):
+            if child.process is None:
+                continue
+            try:
+                async with asyncio.timeout(5):
+                    await child.process.wait()
+            except TimeoutError:
+                child.process.kill()
+                await child.process.wait()
+        if self.router is not None:
+            self.router.close()
+            self.router = None
+
+
+async def start_simulated_cell(supervisor: Supervisor, *, with_vision: bool = False) -> None:
+    """Both simulators on ptys, then every service, then wait for their liveliness."""
+    cr1 = str(supervisor.workdir / "cr1")
+    ssc32 = str(supervisor.workdir / "ssc32")
+    await supervisor.start_router()
+    await asyncio.gather(
+        supervisor.spawn("sim cr1", "sim", "cr1", "--link", cr1, ready_word="simulator on", network=False),
+        supervisor.spawn("sim ssc32", "sim", "ssc32", "--link", ssc32, "--initial-pulse", "1500", ready_word="simulator on", network=False),
+    )
+    await asyncio.gather(
+        supervisor.spawn("arm", "serve", "arm", "--port", cr1),
+        supervisor.spawn("hand", "serve", "hand", "--port", ssc32),
+        supervisor.spawn("kin", "serve", "kin"),
+        supervisor.spawn("coord", "serve", "coord"),
+    )
+    services = ["arm", "hand", "kin", "coord"]
+    if with_vision:
+        await supervisor.spawn("vision", "sim", "vision")
+        services.append("vision-cam0")
+    await supervisor.wait_alive(services)
