@@ -66,7 +66,7 @@ async def _demo(args: argparse.Namespace) -> int:
             await asyncio.sleep(1.5)  # the monitor subscribes before the first move
         cell = Cell(await open_node(prefix=args.prefix, connect=[supervisor.endpoint], multicast_scouting=False,
                                     mode="client", name="demo"))
-        await asyncio.sleep(0.3)
+        await _wait_connected(cell)
         await cell.arm.cntl(True)
         await cell.arm.servo(True)
         print(f"picking the {args.label} the camera sees ...", flush=True)
@@ -98,6 +98,13 @@ async def _demo(args: argparse.Namespace) -> int:
         if cell is not None:
             cell.close()
         await supervisor.stop()
+
+
+async def _wait_connected(cell: Cell, timeout: float = 30.0) -> None:
+    """Until both device servers have their controllers on the line (tokens come first)."""
+    async with asyncio.timeout(timeout):
+        while not ((await cell.arm.state(timeout)).get("connected") and (await cell.hand.state(timeout)).get("connected")):
+            await asyncio.sleep(0.1)
 
 
 def _summary(final: dict, pose: list[float], hand: dict, args: argparse.Namespace, viewer: list[str] | None, total_s: float) -> str:

@@ -124,7 +124,7 @@ async def start_simulated_cell(supervisor: Supervisor, *, with_vision: bool = Fa
     await supervisor.start_router()
     await asyncio.gather(
         supervisor.spawn("sim cr1", "sim", "cr1", "--link", cr1, ready_word="simulator on", network=False),
-        supervisor.spawn("sim ssc32", "sim", "ssc32", "--link", ssc32, "--initial-pulse", "1500", ready_word="simulator on", network=False),
+        supervisor.spawn("sim ssc32", "sim", "ssc32", "--link", ssc32, ready_word="simulator on", network=False),
     )
     await asyncio.gather(
         supervisor.spawn("arm", "serve", "arm", "--port", cr1),

@@ -11,7 +11,7 @@ class ProgressLine:
         self.stream = stream
         self.width = width
         self.tty = stream.isatty()
-        self._last_step = -1
+        self._last: tuple | None = None
 
     def update(self, state: dict[str, Any]) -> None:
         steps = max(1, state.get("steps") or 1)
@@ -26,10 +26,10 @@ class ProgressLine:
         if self.tty:
             self.stream.write("\r" + line.ljust(78))
             self.stream.flush()
-        elif step != self._last_step or done or state.get("state") == "aborted":
-            self.stream.write(line + "\n")  # not a terminal (a log, CI): one line per step
+        elif (step, state.get("state")) != self._last:
+            self.stream.write(line + "\n")  # not a terminal (a log, CI): one line per step and state
             self.stream.flush()
-        self._last_step = step
+        self._last = (step, state.get("state"))
 
     def finish(self) -> None:
         if self.tty:
