@@ -3,24 +3,37 @@
 Positions are a variable name ("P1", "P1*P3", "P_CURR"), a MELFA vector [x,y,z,a,b,c]
 (mm, deg) or a 4x4 matrix (numpy arrays welcome). `mode="now"` stops the running move
 first, `mode="wait"` waits for it to end; without a mode a move during a move is refused
-`busy`. Each method returns the server's reply map, or raises Refused."""
+`busy`. Each method returns the server's reply map, or raises Refused (`.code`,
+`.message`). `state()` is the latest published ArmState (a map), `subscribe(callback)`
+calls back with every one (`events=True`: every arm event).
+
+    arm = cell.arm
+    await arm.cntl(True); await arm.servo(True)
+    await arm.set_position("P0", current=True)
+    await arm.mvs([300, 0, 400, 180, 0, 180], mode="wait")
+    await arm.wait_stop()
+"""
 
 from __future__ import annotations
 
 from typing import Any
 
 from armhand.client.connection import Connection
+from armhand.client.device import DeviceClient
 
 Target = Any
+# A move in mode 'wait' is answered once the running move has ended and it was accepted;
+# the server gives up after 300 s, so the request waits a little longer than that.
+_WAIT_MODE_TIMEOUT_S = 310.0
 
 
-class ArmClient:
+class ArmClient(DeviceClient):
     def __init__(self, connection: Connection) -> None:
-        self._c = connection
-        self._key = connection.keys.arm_cmd
+        super().__init__(connection, "arm")
 
-    async def command(self, op: str, timeout: float | None = None, **fields: Any) -> dict[str, Any]:
-        return await self._c.call(self._key, {"op": op, **fields}, timeout=timeout)
+    async def _move(self, op: str, mode: str | None, **fields: Any) -> dict[str, Any]:
+        timeout = _WAIT_MODE_TIMEOUT_S if mode == "wait" else None
+        return await self.command(op, timeout=timeout, mode=mode, **fields)
 
     # operation right, servo, stop, alarm (CNTL, SERVO, STOP, RSTALRM)
     async def cntl(self, on: bool = True) -> dict[str, Any]:
@@ -51,41 +64,41 @@ class ArmClient:
 
     # motion (MOV, MVS, MVJ, MVT, MVR, MVR2, MVR3, MVC)
     async def mov(self, target: Target, flag: int | None = None, mode: str | None = None) -> dict[str, Any]:
-        return await self.command("mov", target=target, flag=flag, mode=mode)
+        return await self._move("mov", mode, target=target, flag=flag)
 
     async def mvs(self, target: Target, flag: int | None = None, mode: str | None = None) -> dict[str, Any]:
-        return await self.command("mvs", target=target, flag=flag, mode=mode)
+        return await self._move("mvs", mode, target=target, flag=flag)
 
     async def mvj(self, target: Any, mode: str | None = None) -> dict[str, Any]:
-        return await self.command("mvj", target=target, mode=mode)
+        return await self._move("mvj", mode, target=target)
 
     async def mvt(self, target: Target, straight: bool = False, mode: str | None = None) -> dict[str, Any]:
-        return await self.command("mvt", target=target, straight=straight, mode=mode)
+        return await self._move("mvt", mode, target=target, straight=straight or None)
 
     async def mvr(self, p1: Target, p2: Target, p3: Target, mode: str | None = None) -> dict[str, Any]:
-        return await self.command("mvr", targets=[p1, p2, p3], mode=mode)
+        return await self._move("mvr", mode, targets=[p1, p2, p3])
 
     async def mvr2(self, p1: Target, p2: Target, p3: Target, mode: str | None = None) -> dict[str, Any]:
-        return await self.command("mvr2", targets=[p1, p2, p3], mode=mode)
+        return await self._move("mvr2", mode, targets=[p1, p2, p3])
 
     async def mvr3(self, p1: Target, p2: Target, p3: Target, mode: str | None = None) -> dict[str, Any]:
-        return await self.command("mvr3", targets=[p1, p2, p3], mode=mode)
+        return await self._move("mvr3", mode, targets=[p1, p2, p3])
 
     async def mvc(self, p1: Target, p2: Target, p3: Target, mode: str | None = None) -> dict[str, Any]:
-        return await self.command("mvc", targets=[p1, p2, p3], mode=mode)
+        return await self._move("mvc", mode, targets=[p1, p2, p3])
 
     # speed (SPD, OVRD, JOVRD, ACCEL)
     async def spd(self, value: float) -> dict[str, Any]:
         return await self.command("spd", value=value)
 
     async def ovrd(self, value: int) -> dict[str, Any]:
-        return await self.command("ovrd", value=value)
+        return await self.command("ovrd", value=_whole(value))
 
     async def jovrd(self, value: int) -> dict[str, Any]:
-        return await self.command("jovrd", value=value)
+        return await self.command("jovrd", value=_whole(value))
 
     async def accel(self, acc: int, dec: int | None = None) -> dict[str, Any]:
-        return await self.command("accel", acc=acc, dec=dec)
+        return await self.command("accel", acc=_whole(acc), dec=None if dec is None else _whole(dec))
 
     # state (GETSTATE, 'WaitForStop', GETPOSITION, GETPOSITION_FLAG1, GETJOINTSVAL)
     async def get_state(self) -> dict[str, Any]:
@@ -112,3 +125,12 @@ class ArmClient:
 
     async def release(self, client: str) -> dict[str, Any]:
         return await self.command("release", client=client)
+
+
+def _whole(value: Any) -> Any:
+    """50.0 -> 50: percentages travel as integers (a fraction is left for the server to refuse)."""
+    try:
+        number = float(value)
+    except (TypeError, ValueError):
+        return value
+    return int(number) if number.is_integer() else number

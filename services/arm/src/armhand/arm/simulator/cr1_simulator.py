@@ -25,7 +25,7 @@ from armhand.arm.simulator.controller import (
     ControllerSnapshot,
     CR1Controller,
 )
-from armhand.kinematics import RV2A
+from armhand.kinematics import RV2A, warmup
 from armhand.runtime.pty_link import PtyLink
 from armhand.runtime.serial_link import LineFraming
 
@@ -76,6 +76,11 @@ class CR1Simulator:
             return 0.0
         return (self._loop.time() - self._clock_origin) * self.speed_factor
 
+    def loop_time_of(self, controller_t: float) -> float:
+        """The event loop's time of a moment on the controller's clock (e.g. a motion's
+        `started_at`), to compare with other devices simulated in the same process."""
+        return self._clock_origin + controller_t / self.speed_factor
+
     def snapshot(self) -> ControllerSnapshot:
         return self.controller.snapshot(self.now())
 
@@ -83,6 +88,9 @@ class CR1Simulator:
 
     async def start(self) -> str:
         """Create the pty (and the link); returns the pty path."""
+        # Load (or compile) the kinematics kernels now: the first FK/IK otherwise stalls
+        # the event loop for ~0.6 s, and everything sharing the loop with it.
+        warmup()
         if self._loop is None:
             self._loop = asyncio.get_running_loop()
             self._clock_origin = self._loop.time()

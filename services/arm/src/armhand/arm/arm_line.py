@@ -1,0 +1,198 @@
+"""The CR1's serial line as the arm server uses it: one R-protocol command in flight, every
+answer matched to its command, timed and numbered.
+
+`ControllerLine.ask(command)` takes the line through `DeviceLink` (commands before polls),
+writes the command's bytes and reads its one answer. Each answer carries a serial number
+in line order: since the controller handles one line at a time, any answer with a larger
+number was produced after the command with the smaller one, which is how the server tells
+a stale DSTATE from one that already reflects a move it just started.
+
+Timeouts follow from the line: the request's and the longest answer's wire time at the
+configured baud, plus a margin for the controller to think. While the arm moves, the
+manual asks for >= 100 ms between messages (devices.md 2.1); the line keeps that spacing,
+measured start to start, whenever `moving()` says a move runs.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+from armhand.arm.protocol import (
+    Command,
+    Conversation,
+    Exchange,
+    GarbledReply,
+    QueryErrorMessage,
+    RemoteProtocolError,
+    Reply,
+)
+from armhand.arm.protocol.wire_format import MAX_LINE_BYTES
+from armhand.runtime.device_link import ChangeHandler, DeviceLink, Handshake
+from armhand.runtime.logs import EventLog
+from armhand.runtime.serial_link import LineFraming, SerialLink
+from armhand.runtime.sync_start import sleep_until_send
+
+__all__ = ["Answer", "ControllerLine", "GarbledAnswer"]
+
+# No controller line is longer than 255 bytes: the slowest answer the line can carry.
+LONGEST_ANSWER_BYTES = MAX_LINE_BYTES
+DEFAULT_ANSWER_MARGIN_S = 0.5
+DEFAULT_MOVE_GAP_S = 0.1
+# This many unreadable answers in a row mean we talk to something that is not a CR1 (or
+# at the wrong baud): the line is declared lost and reopened.
+_MAX_GARBLED_IN_A_ROW = 3
+
+
+class GarbledAnswer(RemoteProtocolError):
+    """The controller's answer could not be read as the answer to our command."""
+
+
+@dataclass(frozen=True)
+class Answer:
+    """A command, the controller's answer and when it all happened (event-loop clock)."""
+
+    command: Command
+    reply: Reply
+    result: object | None
+    serial: int  # position on the line: larger = later
+    sent_at: float  # the request was handed to the port
+    evaluated_at: float  # the controller had the whole line (sent_at + its wire time)
+    received_at: float  # the answer's CR arrived
+
+    @property
+    def ok(self) -> bool:
+        return self.reply.ok
+
+    @property
+    def text(self) -> str:
+        """The request as the controller saw it, without robot/slot: `EXECMOV P1`."""
+        return self.command.body()
+
+
+class ControllerLine:
+    """The DeviceLink to the CR1 plus the request/answer bookkeeping of the R-protocol."""
+
+    def __init__(self, port: str, framing: LineFraming, *, handshake: Handshake | None = None,
+                 on_change: ChangeHandler | None = None, log: EventLog | None = None,
+                 answer_margin_s: float = DEFAULT_ANSWER_MARGIN_S, move_gap_s: float = DEFAULT_MOVE_GAP_S,
+                 moving: Callable[[], bool] = lambda: False) -> None:
+        self.framing = framing
+        self.link = DeviceLink(port, framing, handshake=handshake, on_change=on_change, log=log)
+        self.answer_margin_s = answer_margin_s
+        self.move_gap_s = move_gap_s
+        self.moving = moving
+        self.serial = 0
+        self._conversation = Conversation()
+        self._last_sent_at = -math.inf
+        self._garbled_in_a_row = 0
+        self._error_texts: dict[int, str] = {}
+        self._log = log or EventLog("arm.line")
+        self.last_answer: Answer | None = None  # for diagnostics and benchmarks
+
+    @property
+    def connected(self) -> bool:
+        return self.link.connected
+
+    @property
+    def reason(self) -> str:
+        return self.link.reason
+
+    def timeout_for(self, request: bytes) -> float:
+        return self.framing.wire_time_s(len(request) + LONGEST_ANSWER_BYTES) + self.answer_margin_s
+
+    # -- pacing -----------------------------------------------------------------------------
+
+    def gap_remaining_s(self) -> float:
+        if self.move_gap_s <= 0 or not self.moving():
+            return 0.0
+        return max(0.0, self._last_sent_at + self.move_gap_s - asyncio.get_running_loop().time())
+
+    async def wait_gap(self) -> None:
+        """Sleep out the spacing the manual asks for while a move runs. The poller calls it
+        before it asks for the line, so a command may go first meanwhile; `talk` calls it
+        again with the line held (for commands; a no-op after the poller's)."""
+        remaining = self.gap_remaining_s()
+        if remaining > 0:
+            await asyncio.sleep(remaining)
+
+    # -- one request, one answer ------------------------------------------------------------
+
+    async def talk(self, link: SerialLink, command: Command) -> Answer:
+        """Write `command` on `link` and read its answer. The caller holds the line (inside
+        DeviceLink.exchange, or in the handshake before the link counts as connected)."""
+        await self.wait_gap()
+        # The CR1 never speaks unasked: whatever is buffered now is a late answer to a
+        # command that timed out, and must not be taken for this command's answer.
+        stale = link.discard_input()
+        if stale:
+            self._log.debug("discarded_stale_input", data=stale[:80])
+        loop = asyncio.get_running_loop()
+        data = self._conversation.send(command)
+        self.serial += 1
+        serial = self.serial
+        sent_at = self._last_sent_at = loop.time()
+        deadline = sent_at + self.timeout_for(data)
+        try:
+            link.write(data)
+            events: list = []
+            while not events:  # an empty line (a lone CR) yields nothing: keep reading
+                raw = await link.read_until(b"\r", timeout=max(0.0, deadline - loop.time()))
+                events = self._conversation.receive(raw)
+        except BaseException:
+            self._conversation.abandon()
+            raise
+        received_at = loop.time()
+        event = events[0]
+        if isinstance(event, GarbledReply):
+            self._garbled_in_a_row += 1
+            if self._garbled_in_a_row >= _MAX_GARBLED_IN_A_ROW:
+                self.link.lose(f"{self._garbled_in_a_row} unreadable answers in a row (last {event.line!r})")
+            raise GarbledAnswer(f"unreadable answer to {command.body()}: {event.line!r} ({event.reason})")
+        self._garbled_in_a_row = 0
+        assert isinstance(event, Exchange)
+        self.last_answer = Answer(event.command, event.reply, event.result, serial, sent_at,
+                                  sent_at + self.framing.wire_time_s(len(data)), received_at)
+        return self.last_answer
+
+    async def ask(self, command: Command, *, poll: bool = False) -> Answer:
+        """One command with the line to itself. Raises NotConnected, SerialTimeout or
+        GarbledAnswer; a controller refusal is an Answer whose `ok` is False."""
+        return await self.link.exchange(lambda link: self.talk(link, command), poll=poll)
+
+    async def ask_in_turn(self, commands: Sequence[Command], *, start_at: float | None = None) -> list[Answer]:
+        """Several commands back to back without a poll between them (a temporary variable
+        and the move that uses it); stops after the first refusal. With `start_at` (UNIX
+        time) the line is held so that the last command's CR reaches the controller then."""
+
+        async def conversation(link: SerialLink) -> list[Answer]:
+            answers = []
+            for i, command in enumerate(commands):
+                if start_at is not None and i == len(commands) - 1:
+                    await sleep_until_send(start_at, self.framing.wire_time_s(len(command.encode())))
+                answer = await self.talk(link, command)
+                answers.append(answer)
+                if not answer.ok:
+                    break
+            return answers
+
+        return await self.link.exchange(conversation)
+
+    async def error_text(self, no: int) -> str:
+        """The controller's text for an error number (ERRORMES, asked once per number)."""
+        if no in self._error_texts:
+            return self._error_texts[no]
+        try:
+            answer = await self.ask(QueryErrorMessage(no))
+        except Exception as error:  # the text is a courtesy: never fail a reply for it
+            self._log.debug("errormes_failed", no=no, error=str(error))
+            return ""
+        text = answer.result.text if answer.ok and answer.result is not None else ""
+        if answer.ok:
+            self._error_texts[no] = text
+        return text
+
+    async def run(self) -> None:
+        await self.link.run()

@@ -1,0 +1,88 @@
+"""What the arm server knows about the controller: what it polls and what it has set.
+
+Polled: operation right, servo, joints, pending alarm, OVRD (JPOSF reports it). Set
+through the server and remembered (the R-protocol cannot read them back): SPD, JOVRD,
+ACCEL, TOOL, BASE. Until set they hold the controller's power-up values (SPD 3500,
+JOVRD 100, ACCEL 100,100) and the arm description's TOOL/BASE, which is what a CR1 holds
+after power-up; the handshake warns when the polled pose says otherwise.
+
+The pose and FL1 in the state follow from the joints through FK with the current
+TOOL/BASE, so the link is spent on JPOSF alone."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from armhand.kinematics import RV2A, MotionParams, matrix_to_xyzabc
+from armhand.schemas import arm as msg
+
+__all__ = ["ArmModel", "ArmSettings", "Vector6"]
+
+Vector6 = tuple[float, float, float, float, float, float]
+ZERO_POSE: Vector6 = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+
+
+@dataclass(frozen=True)
+class ArmSettings:
+    spd: float = 3500.0
+    ovrd: int = 100
+    jovrd: int = 100
+    accel: tuple[int, int] = (100, 100)
+    tool: Vector6 = ZERO_POSE
+    base: Vector6 = ZERO_POSE
+
+    def motion_params(self) -> MotionParams:
+        return MotionParams(spd=self.spd, ovrd=self.ovrd, jovrd=self.jovrd, acc=self.accel[0], dec=self.accel[1])
+
+
+@dataclass
+class ArmModel:
+    robot: RV2A
+    settings: ArmSettings = field(default_factory=ArmSettings)
+    control: bool = False
+    servo: bool = False
+    q: np.ndarray | None = None  # None until the first JPOSF
+    alarm: msg.Alarm | None = None
+
+    @classmethod
+    def for_robot(cls, robot: RV2A) -> ArmModel:
+        description = robot.description
+        tool = _vector(matrix_to_xyzabc(np.asarray(description.tool)))
+        base = _vector(matrix_to_xyzabc(np.asarray(description.base)))
+        return cls(robot, ArmSettings(tool=tool, base=base))
+
+    def update_settings(self, **changes) -> None:
+        updated = replace(self.settings, **changes)
+        if updated != self.settings:  # keep the object when nothing changed: moves compare it
+            self.settings = updated
+
+    def pose_and_flag(self, q: np.ndarray | None = None) -> tuple[np.ndarray, int] | None:
+        """Tool pose in the world (MELFA vector) and FL1 for `q` (default: the current joints)."""
+        q = self.q if q is None else q
+        if q is None:
+            return None
+        T, flag = self.robot.fk(q, tool=np.array(self.settings.tool), base=np.array(self.settings.base))
+        return matrix_to_xyzabc(T), int(flag)
+
+    def to_state(self, *, connected: bool, moving: bool) -> msg.ArmState:
+        s = self.settings
+        nan6 = [float("nan")] * 6
+        posed = self.pose_and_flag()
+        return msg.ArmState(
+            connected=connected,
+            control=self.control,
+            servo=self.servo,
+            moving=moving,
+            q=nan6 if self.q is None else [float(v) for v in self.q],
+            pose=nan6 if posed is None else [float(v) for v in posed[0]],
+            flag=None if posed is None else posed[1],
+            ovrd=s.ovrd, jovrd=s.jovrd, spd=float(s.spd), accel=list(s.accel),
+            tool=list(s.tool), base=list(s.base),
+            alarm=self.alarm,
+        )  # fmt: skip
+
+
+def _vector(values) -> Vector6:
+    return tuple(float(v) for v in values)  # type: ignore[return-value]

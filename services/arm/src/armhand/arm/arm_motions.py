@@ -1,0 +1,171 @@
+"""The arm's motion ops: MOV, MVS, MVJ, MVT and the arcs, validated before any byte,
+gated by `mode`, and accepted with the model's predicted duration.
+
+Order of a move: resolve the target (names must be known, vectors and 4x4s go through a
+temporary variable) and validate it from where the arm will start (here; or, for 'wait',
+where the running move ends); then the gate: no mode while moving -> `busy`; 'wait' ->
+wait (without holding anything) until the running move has ended; 'now' -> STOP, wait
+until the arm has stopped. If the arm is then not where the first check assumed, the move
+is checked again from there. Finally the temporary variable and the statement go out back
+to back (with `start_at`, the line is held so that the statement arrives at that moment:
+synchronised arm+hand steps), and the reply follows the controller's QoK. One move is
+gated at a time."""
+
+from __future__ import annotations
+
+import asyncio
+from dataclasses import dataclass
+
+import numpy as np
+
+from armhand.arm.arm_model import ArmModel, ArmSettings
+from armhand.arm.arm_motion_tracker import MotionTracker
+from armhand.arm.arm_requests import ArmRequests
+from armhand.arm.arm_targets import (
+    TEMPORARY_POSITIONS,
+    KnownPose,
+    VariableMirror,
+    resolve_joints,
+    resolve_pose,
+    resolve_relative,
+)
+from armhand.arm.arm_validation import MotionCheck, MotionPlan
+from armhand.arm.protocol import ArcMove, Command, Move, MoveLinear, Stop
+from armhand.kinematics import RV2A
+from armhand.runtime import Refused
+from armhand.runtime.sync_start import check_start_at
+from armhand.schemas import arm as msg
+
+__all__ = ["ArmMotions", "WAIT_MODE_LIMIT_S"]
+
+# The longest a move in mode 'wait' waits for the running one; clients wait a little longer.
+WAIT_MODE_LIMIT_S = 300.0
+# A STOP decelerates in the ACCEL ramp time (at most 4 s at ACCEL 1); then a poll cycle sees it.
+_STOP_MARGIN_S = 2.0
+
+
+@dataclass(frozen=True)
+class PreparedMove:
+    setup: tuple[Command, ...]
+    statement: Command
+    plan: MotionPlan
+    label: str
+    start_q: np.ndarray
+    settings: ArmSettings
+
+
+class ArmMotions:
+    def __init__(self, requests: ArmRequests, model: ArmModel, tracker: MotionTracker, mirror: VariableMirror,
+                 robot: RV2A) -> None:
+        self.requests = requests
+        self.model = model
+        self.tracker = tracker
+        self.mirror = mirror
+        self.robot = robot
+        self._gate = asyncio.Lock()
+
+    async def move(self, command: msg.ArmMotion) -> msg.MoveReply:
+        op = type(command).__struct_config__.tag
+        mode = command.mode
+        check_start_at(_start_at(command))
+        self.requests.require_link(op)
+        if self.tracker.moving and mode is None:
+            raise self._busy(op)
+        prepared = await self._prepare(command, op, self._expected_start(mode))
+        stops_before = self.tracker.stop_generation
+        waited = False
+        while True:
+            if mode == "wait" and self.tracker.moving:
+                await self.requests.wait_idle(WAIT_MODE_LIMIT_S, f"{op} (mode 'wait')")
+                waited = True
+            async with self._gate:
+                if mode == "wait" and self.tracker.stop_generation != stops_before:
+                    raise Refused("busy", f"a stop arrived while {op} waited for the running move to end; "
+                                          "nothing was sent")
+                if self.tracker.moving:
+                    if mode is None:
+                        raise self._busy(op)
+                    if mode == "wait":
+                        continue  # another move got the line first: wait for that one too
+                    await self._stop_for(op)
+                    waited = True
+                return await self._send(command, op, prepared, recheck=waited)
+
+    def _busy(self, op: str) -> Refused:
+        running = self.tracker.current
+        what = "a move" if running is None else f"{running.op or 'a move'} {running.description}"
+        return Refused("busy", f"the arm is running {what}; send {op} with mode 'now' to pre-empt it or 'wait' "
+                               "to queue after it; nothing was sent")
+
+    def _expected_start(self, mode: str | None) -> np.ndarray:
+        running = self.tracker.current
+        if mode == "wait" and running is not None and running.final_q is not None:
+            return running.final_q
+        if self.model.q is None:
+            raise Refused("not_ready", "the arm's joints are not known yet (no joint report from the controller)")
+        return self.model.q.copy()
+
+    async def _stop_for(self, op: str) -> None:
+        await self.requests.send([Stop()], f"stop (for {op} with mode 'now')")
+        self.tracker.stop_requested(f"pre-empted by {op} (mode 'now')", cancels_queued=False)
+        stop_time = 0.2 * 100.0 / self.model.settings.accel[1]
+        await self.requests.wait_idle(stop_time + _STOP_MARGIN_S, f"{op} (mode 'now')")
+
+    async def _send(self, command: msg.ArmMotion, op: str, prepared: PreparedMove, *, recheck: bool) -> msg.MoveReply:
+        if self.model.q is None:
+            raise Refused("not_ready", "the arm's joints are not known yet (no joint report from the controller)")
+        if recheck or prepared.settings != self.model.settings or not np.allclose(prepared.start_q, self.model.q, atol=1e-6):
+            # The arm is elsewhere now, or TOOL/BASE, speeds or variables may have changed
+            # while the move waited: check again from here (still before any byte).
+            prepared = await self._prepare(command, op, self.model.q.copy())
+        start_at = _start_at(command)
+        check_start_at(start_at)  # again: waiting for the gate may have made it late
+        answers = await self.requests.send([*prepared.setup, prepared.statement], op, start_at=start_at)
+        accepted = answers[-1]
+        self.tracker.accepted(op, prepared.label, accepted.serial, accepted.evaluated_at,
+                              round(prepared.plan.predicted_s, 4), prepared.plan.final_q)
+        return msg.MoveReply(predicted_s=round(prepared.plan.predicted_s, 4))
+
+    # -- targets and checks ---------------------------------------------------------------------
+
+    async def _prepare(self, command: msg.ArmMotion, op: str, start_q: np.ndarray) -> PreparedMove:
+        """Resolve on the event loop (it reads the mirror). Joint moves and MOV (a limit
+        check, one IK: tens of microseconds) are checked right here; MVS and arcs follow
+        their path through IK, milliseconds for a long path, in a worker thread."""
+        settings = self.model.settings
+        check = MotionCheck(self.robot, settings, start_q)
+        kind = type(command)
+        if kind is msg.Mvj:
+            target = resolve_joints(command.target, self.mirror, start_q)
+            plan = check.joint_move(target.q, target.label)
+            return PreparedMove(target.setup, Move(target.expression), plan, target.label, start_q, settings)
+        posed = self.model.pose_and_flag(start_q)  # P_CURR where the move starts
+        start = KnownPose(posed[0], posed[1])
+        if kind in (msg.Mov, msg.Mvs):
+            pose = resolve_pose(command.target, command.flag, TEMPORARY_POSITIONS[0], self.mirror, start, settings)
+            if kind is msg.Mov:
+                plan = check.pose_move(pose)
+                return PreparedMove(pose.setup, Move(pose.expression), plan, pose.label, start_q, settings)
+            plan = await asyncio.to_thread(check.linear_move, pose, op)
+            return PreparedMove(pose.setup, MoveLinear(pose.expression), plan, pose.label, start_q, settings)
+        if kind is msg.Mvt:
+            pose = resolve_relative(command.target, self.mirror, start, settings)
+            if command.straight:
+                plan = await asyncio.to_thread(check.linear_move, pose, op)
+                return PreparedMove(pose.setup, MoveLinear(pose.expression), plan, pose.label, start_q, settings)
+            plan = check.pose_move(pose)
+            return PreparedMove(pose.setup, Move(pose.expression), plan, pose.label, start_q, settings)
+        if kind in (msg.Mvr, msg.Mvr2, msg.Mvr3, msg.Mvc):
+            poses = [resolve_pose(target, None, temporary, self.mirror, start, settings, what=f"targets[{i}]")
+                     for i, (target, temporary) in enumerate(zip(command.targets, TEMPORARY_POSITIONS, strict=True))]
+            plan = await asyncio.to_thread(check.arc_move, op, poses)
+            setup = tuple(line for pose in poses for line in pose.setup)
+            statement = ArcMove(op.upper(), *(pose.expression for pose in poses))
+            return PreparedMove(setup, statement, plan, f"{op.upper()} " + ", ".join(p.label for p in poses),
+                                start_q, settings)
+        raise Refused("bad_request", f"{op} is not a motion op")
+
+
+def _start_at(command: msg.ArmMotion) -> float | None:
+    """A synchronised start (UNIX time the move must begin), if the command asks for one."""
+    return getattr(command, "start_at", None)

@@ -1,0 +1,175 @@
+"""Polling the CR1 for the state, as fast as the line allows, commands first.
+
+A cycle is DSTATE (running, servo, operation right, pending alarm), plus JPOSF (joints,
+OVRD) while a move runs (or has just ended) and otherwise once a second; one ArmState goes
+out after each cycle. The joints cannot change while DSTATE shows no move (the servo holds
+them, or the brakes do), so an idle arm costs the line 24 characters a state (about 33
+states/s at 9600 8E2, and a command waits at most one 30 ms DSTATE for the line); a moving
+one 24 + ~92 (about 145 ms, stretched to about 215 ms by the manual's 100 ms between
+messages while a move runs). The pose is never polled: it follows from the joints through
+FK. An alarm costs one ERROR (and the first time its number is seen, one ERRORMES).
+
+The handshake on connect asks DSTATE, JPOSF and PPOSF: a port with nothing (or something
+else) behind it never counts as connected, and a PPOSF that disagrees with FK of JPOSF
+under the assumed TOOL/BASE is reported (the controller's TOOL/BASE cannot be read)."""
+
+from __future__ import annotations
+
+import asyncio
+import math
+from collections.abc import Callable
+
+import numpy as np
+
+from armhand.arm.arm_line import Answer, ControllerLine, GarbledAnswer
+from armhand.arm.arm_model import ArmModel
+from armhand.arm.arm_motion_tracker import MotionTracker
+from armhand.arm.protocol import ControllerState, JointsReport, QueryAlarm, QueryJoints, QueryPosition, QueryState
+from armhand.kinematics import xyzabc_to_matrix
+from armhand.runtime.device_link import NotConnected
+from armhand.runtime.logs import EventLog
+from armhand.runtime.serial_link import SerialLink, SerialTimeout
+from armhand.schemas import arm as msg
+
+__all__ = ["ArmPoller"]
+
+Emit = Callable[..., None]
+# How far PPOSF may lie from FK of JPOSF (2-decimal joints) before TOOL/BASE are suspect.
+_POSE_MISMATCH_MM = 1.0
+_POSE_MISMATCH_DEG = 0.5
+_ALARM_LEVELS = {"L": 1, "H": 2}  # ERROR reports a level letter; the schema carries a number
+# Joints are read this often when the arm stands still (the teaching pendant could jog it
+# in TEACH mode without DSTATE showing a move).
+IDLE_JOINTS_PERIOD_S = 1.0
+
+
+class ArmPoller:
+    def __init__(self, line: ControllerLine, model: ArmModel, tracker: MotionTracker, *, emit: Emit,
+                 publish: Callable[[], None], log: EventLog, state_hz: float | None = None) -> None:
+        self.line = line
+        self.model = model
+        self.tracker = tracker
+        self._emit = emit
+        self._publish = publish
+        self._log = log
+        self.period = 1.0 / state_hz if state_hz else 0.0
+        self.idle_joints_period_s = IDLE_JOINTS_PERIOD_S
+        self._joints_read_at = -math.inf
+        self.frames_warning: str | None = None
+        self._alarm_needs_details = False
+        self._running = asyncio.Event()
+        self._running.set()
+
+    # -- answers into the model ---------------------------------------------------------------
+
+    def apply_state(self, answer: Answer) -> None:
+        state = answer.result
+        if not answer.ok or not isinstance(state, ControllerState):
+            return
+        self.model.control = state.operation_enabled
+        self.model.servo = state.servo_on
+        pending = self.model.alarm
+        if state.error_no:
+            if pending is None or pending.no != state.error_no:
+                self.model.alarm = msg.Alarm(no=state.error_no)
+                self._alarm_needs_details = True
+        elif pending is not None:
+            self.model.alarm = None
+            self._emit("alarm_reset", f"alarm {pending.no} cleared")
+        self.tracker.on_dstate(answer.serial, answer.evaluated_at, state.moving, state.error_no)
+
+    def apply_joints(self, answer: Answer) -> None:
+        report = answer.result
+        if not answer.ok or not isinstance(report, JointsReport):
+            return
+        self.model.q = np.array(report.q, dtype=np.float64)
+        self._joints_read_at = answer.received_at
+        if report.override is not None and 1 <= report.override <= 100:
+            self.model.update_settings(ovrd=int(round(report.override)))  # the controller knows best
+        self.tracker.on_joints(answer.serial)
+
+    async def refresh_alarm(self) -> None:
+        self._alarm_needs_details = False
+        answer = await self.line.ask(QueryAlarm(), poll=True)
+        report = answer.result
+        if not answer.ok or report is None or not report.pending:
+            return
+        text = await self.line.error_text(report.no)
+        level = report.level or ""
+        self.model.alarm = msg.Alarm(no=report.no, message=text,
+                                     level=int(level) if level.isdigit() else _ALARM_LEVELS.get(level, 0))
+        self._emit("alarm", f"alarm {report.no}: {text or '(no text)'}", level="error",
+                   data={"no": report.no, "message": text, "level": level})
+
+    # -- the handshake --------------------------------------------------------------------------
+
+    async def handshake(self, link: SerialLink) -> None:
+        """Raises (and DeviceLink retries) unless the device answers like a CR1."""
+        answers = [await self.line.talk(link, query) for query in (QueryState(), QueryJoints(), QueryPosition())]
+        for answer in answers:
+            if not answer.ok or answer.result is None:
+                raise ValueError(f"the device answered {answer.text} with {answer.reply.raw!r}; is it a CR1 in MODE AUTO (Ext.)?")
+        state, joints, position = answers
+        self.apply_state(state)
+        self.apply_joints(joints)
+        # JPOSF and PPOSF are ~115 ms apart: comparable only while the arm stands still.
+        still = not state.result.moving
+        self.frames_warning = self._compare_pose(np.array(position.result.pose)) if still else None
+        if self.frames_warning:
+            self._log.warning("frames_unknown", detail=self.frames_warning)
+
+    def _compare_pose(self, reported: np.ndarray) -> str | None:
+        computed = self.model.pose_and_flag()
+        if computed is None:
+            return None
+        A, B = xyzabc_to_matrix(computed[0]), xyzabc_to_matrix(reported)
+        distance = float(np.linalg.norm(A[:3, 3] - B[:3, 3]))
+        cosine = (np.trace(A[:3, :3].T @ B[:3, :3]) - 1.0) / 2.0
+        angle = math.degrees(math.acos(min(1.0, max(-1.0, cosine))))
+        if distance <= _POSE_MISMATCH_MM and angle <= _POSE_MISMATCH_DEG:
+            return None
+        return (f"the controller's pose (PPOSF) is {distance:.1f} mm / {angle:.1f} deg from FK of its joints under the "
+                f"assumed TOOL {list(self.model.settings.tool)} and BASE {list(self.model.settings.base)}: its TOOL or "
+                "BASE was set outside this server; set both through the server (tool, base) so poses are right")
+
+    # -- the loop -------------------------------------------------------------------------------
+
+    def pause(self) -> None:
+        """Stop polling after the current exchange (benchmarks measure the bare line)."""
+        self._running.clear()
+
+    def resume(self) -> None:
+        self._running.set()
+
+    def _joints_needed(self, now: float) -> bool:
+        # While a move runs, and once more after DSTATE showed its end (the tracker waits
+        # for that JPOSF to settle it), the joints change; otherwise a slow refresh.
+        return self.tracker.moving or now - self._joints_read_at >= self.idle_joints_period_s
+
+    async def run(self) -> None:
+        loop = asyncio.get_running_loop()
+        while True:
+            if not self.line.connected:
+                self._publish()
+                await asyncio.sleep(0.2)
+                continue
+            await self._running.wait()
+            started = loop.time()
+            try:
+                await self.line.wait_gap()
+                self.apply_state(await self.line.ask(QueryState(), poll=True))
+                if self._joints_needed(loop.time()):
+                    await self.line.wait_gap()
+                    self.apply_joints(await self.line.ask(QueryJoints(), poll=True))
+                if self._alarm_needs_details:
+                    await self.refresh_alarm()
+            except (NotConnected, SerialTimeout, GarbledAnswer) as error:
+                self._log.debug("poll_failed", error=str(error))
+                await asyncio.sleep(0.05)
+                continue
+            except Exception:  # a bug here must not end the state for good: log it, keep polling
+                self._log.error("poll_crashed", exc_info=True)
+                await asyncio.sleep(0.5)
+                continue
+            self._publish()
+            await asyncio.sleep(max(0.0, self.period - (loop.time() - started)))

@@ -1,0 +1,142 @@
+"""Checks a move before any byte of it goes out, and predicts how long it takes.
+
+Joint targets against the RV-2A's limits (`out_of_range` naming joint, value and limits);
+Cartesian targets through IK with the current TOOL/BASE and the requested FL1
+(`unreachable` naming the posture); MVS lines and arcs followed through IK in the start
+posture, as the controller does, so a path that leaves the workspace, a limit or passes a
+wrist singularity is refused here instead of raising an alarm on the controller. The
+duration comes from the same motion-time model the simulator runs (armhand.kinematics.motion).
+
+Pure computation on copies of the server's state. Joint moves and MOV cost tens of
+microseconds; following a path costs up to a few milliseconds, so the server runs
+`linear_move` and `arc_move` in a worker thread and the event loop never waits for them."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from armhand.arm.arm_model import ArmSettings
+from armhand.arm.arm_targets import PoseTarget, describe_pose, posture
+from armhand.kinematics import RV2A, plan_arc, plan_mov, plan_mvs, track_joints, xyzabc_to_matrix
+from armhand.runtime import Refused
+
+__all__ = ["MotionCheck", "MotionPlan"]
+
+# The controller follows Cartesian paths in fine steps; 4 ms keeps a grid point within
+# a millimetre at any speed this arm reaches, capped so a long path stays cheap.
+_GRID_STEP_S = 0.004
+_MAX_GRID_POINTS = 5000
+# A posture-keeping IK solution that jumps this much between two grid points is a wrist
+# flip through a singularity: the arm cannot follow it (the simulator uses the same rule).
+_MAX_JUMP_DEG = 30.0
+
+
+@dataclass(frozen=True)
+class MotionPlan:
+    predicted_s: float
+    final_q: np.ndarray
+
+
+class MotionCheck:
+    """Validation of one move from `q_start` with the given settings."""
+
+    def __init__(self, robot: RV2A, settings: ArmSettings, q_start: np.ndarray) -> None:
+        self.robot = robot
+        self.settings = settings
+        self.params = settings.motion_params()
+        self.tool = np.array(settings.tool)
+        self.base = np.array(settings.base)
+        self.q_start = np.asarray(q_start, dtype=np.float64)
+
+    # -- helpers ----------------------------------------------------------------------------
+
+    def _frames_note(self) -> str:
+        parts = []
+        if np.any(self.tool != 0):
+            parts.append(f"TOOL {describe_pose(self.tool)}")
+        if np.any(self.base != 0):
+            parts.append(f"BASE {describe_pose(self.base)}")
+        return (" with " + " and ".join(parts)) if parts else ""
+
+    def _start_pose(self) -> np.ndarray:
+        T, _ = self.robot.fk(self.q_start, tool=self.tool, base=self.base)
+        return T
+
+    def _reachable_postures(self, solutions: np.ndarray) -> str:
+        rows = [posture(f) for f in range(8) if not math.isnan(solutions[f, 0])]
+        return ", ".join(rows) if rows else "none"
+
+    def check_joints(self, q: np.ndarray, label: str) -> None:
+        violations = self.robot.limit_violations(q)
+        if violations:
+            raise Refused("out_of_range", f"{label}: " + "; ".join(violations))
+
+    # -- moves ------------------------------------------------------------------------------
+
+    def joint_move(self, q_target: np.ndarray, label: str) -> MotionPlan:
+        """MOV to joints (MVJ)."""
+        self.check_joints(q_target, f"joint target {label}")
+        motion = plan_mov(self.q_start, q_target, self.params, robot=self.robot)
+        return MotionPlan(float(motion.duration), np.asarray(q_target, dtype=float))
+
+    def pose_move(self, target: PoseTarget) -> MotionPlan:
+        """MOV to a pose: the posture asked for, or the one of least joint travel."""
+        solutions = self.robot.ik(target.xyzabc, tool=self.tool, base=self.base)
+        if target.flag is not None and math.isnan(solutions[target.flag, 0]):
+            raise Refused("unreachable", f"{target.label} is out of reach in posture {posture(target.flag)}"
+                                         f"{self._frames_note()}; postures that reach it: {self._reachable_postures(solutions)}")
+        best = self.robot.ik_best(target.xyzabc, self.q_start, flag=target.flag, tool=self.tool, base=self.base)
+        if best is None:
+            raise Refused("unreachable", f"{target.label} is out of reach in every posture within the joint limits"
+                                         f"{self._frames_note()}")
+        q_end, _ = best
+        motion = plan_mov(self.q_start, q_end, self.params, robot=self.robot)
+        return MotionPlan(float(motion.duration), q_end)
+
+    def linear_move(self, target: PoseTarget, op: str = "mvs") -> MotionPlan:
+        """MVS: a straight line in the current posture."""
+        keep = int(self.robot.flag(self.q_start))
+        if target.flag is not None and target.flag != keep:
+            raise Refused("unreachable", f"{op} keeps the current posture {posture(keep)} but {target.label} asks for "
+                                         f"{posture(target.flag)}; change posture with mov first")
+        solutions = self.robot.ik(target.xyzabc, tool=self.tool, base=self.base)
+        if math.isnan(solutions[keep, 0]):
+            raise Refused("unreachable", f"{target.label} is out of reach in the current posture {posture(keep)}"
+                                         f"{self._frames_note()}; postures that reach it: {self._reachable_postures(solutions)}")
+        motion = plan_mvs(self._start_pose(), xyzabc_to_matrix(target.xyzabc), self.params, robot=self.robot)
+        return self._follow(motion, op)
+
+    def arc_move(self, kind: str, targets: list[PoseTarget]) -> MotionPlan:
+        """MVR / MVR2 / MVR3 / MVC through three poses (with the approach line to P1 if needed)."""
+        try:
+            motion = plan_arc(kind, self._start_pose(), *(xyzabc_to_matrix(t.xyzabc) for t in targets),
+                              self.params, robot=self.robot)
+        except ValueError as error:
+            raise Refused("bad_request", f"{kind} through {', '.join(t.label for t in targets)}: {error}") from None
+        return self._follow(motion, kind)
+
+    def _follow(self, motion, op: str) -> MotionPlan:
+        duration = float(motion.duration)
+        if duration == 0.0:
+            return MotionPlan(0.0, self.q_start.copy())
+        points = min(_MAX_GRID_POINTS, max(2, math.ceil(duration / _GRID_STEP_S) + 1))
+        times = np.linspace(0.0, duration, points)
+        track = track_joints(motion, times, self.q_start, robot=self.robot, tool=self.tool, base=self.base)
+        keep = posture(track.flag)
+        if track.first_invalid is not None:
+            at = float(times[track.first_invalid])
+            pose = motion.sample_xyzabc(at)
+            raise Refused("unreachable", f"the {op} path leaves the workspace or a joint limit in posture {keep} "
+                                         f"{at:.2f} s into the move, at {describe_pose(np.ravel(pose))}{self._frames_note()}")
+        joints = track.q.copy()
+        joints[0] = self.q_start  # the track's first sample is the IK of the start pose
+        jumps = np.max(np.abs(np.diff(joints, axis=0)), axis=1)
+        if jumps.size and float(np.max(jumps)) > _MAX_JUMP_DEG:
+            index = int(np.argmax(jumps > _MAX_JUMP_DEG)) + 1
+            raise Refused("unreachable", f"the {op} path passes a wrist singularity (J5 near 0) {times[index]:.2f} s into "
+                                         f"the move in posture {keep}; move off it first (e.g. mvj with J5 away from 0) "
+                                         "or use mov")
+        return MotionPlan(duration, joints[-1])

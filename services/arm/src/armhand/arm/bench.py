@@ -1,0 +1,340 @@
+"""`armhand bench arm`: the arm server against the CR1 simulator over a real pty at 9600 8E2.
+
+Measures (event-loop clock; simulator, server and client share one process and loop):
+
+- ArmState publications per second, idle and during a move, next to the most the line
+  physically allows for the polls the server made meanwhile (their requests' and answers'
+  characters at the configured baud; during a move at least the manual's 100 ms between
+  messages).
+- Command latency with the line free (polling paused): Zenoh request to the command's
+  first byte written on the line (the simulator's receive timestamps, taken where the pty
+  hands it over, before the baud-rate pacing), to the answer read by the server, and to
+  the reply at the client, next to the wire time of request and answer; the time spent off
+  the line (Zenoh both ways plus the server) is what the server adds. And the same command
+  with polling running, arriving at random moments, where it may wait for a poll exchange.
+
+    uv run python -m armhand.arm.bench
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import random
+import socket
+import statistics
+import tempfile
+from collections import deque
+from collections.abc import AsyncIterator
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+from armhand.arm.simulator import CR1Simulator
+
+if TYPE_CHECKING:  # the client is imported only when the bench runs: armhand-arm does not depend on it
+    from armhand.arm.server import ArmServer
+    from armhand.client import Cell
+
+__all__ = ["ReceivedLine", "TimedCR1Simulator", "format_rows", "main", "run_arm_bench"]
+
+
+@dataclass(frozen=True)
+class ReceivedLine:
+    text: str  # without the CR
+    written_at: float  # event-loop time the driver wrote its first byte (start of the line on the wire)
+    complete_at: float  # ... and its CR arrived at the controller (paced at the baud)
+
+
+class _LineClock:
+    """Splits a byte stream into CR-terminated lines, noting when each one began."""
+
+    def __init__(self) -> None:
+        self._partial = bytearray()
+        self._since = 0.0
+
+    def feed(self, data: bytes, now: float) -> list[tuple[str, float]]:
+        done = []
+        while data:
+            if not self._partial:
+                self._since = now
+            end = data.find(b"\r")
+            if end < 0:
+                self._partial.extend(data)
+                break
+            self._partial.extend(data[:end])
+            text = bytes(self._partial).strip(b"\n").decode("latin-1")
+            if text:
+                done.append((text, self._since))
+            self._partial.clear()
+            data = data[end + 1:]
+        return done
+
+
+class TimedCR1Simulator(CR1Simulator):
+    """The CR1 simulator, noting when each received line was written and when it arrived."""
+
+    def __init__(self, *args, **kwargs) -> None:
+        super().__init__(*args, **kwargs)
+        self.received: deque[ReceivedLine] = deque(maxlen=100_000)
+        self._written = _LineClock()
+        self._arrived = _LineClock()
+        self._write_times: deque[float] = deque()
+        self._link.input_tap = self._tap  # raw arrivals at the pty, before the baud-rate pacing
+
+    def _tap(self, data: bytes, now: float) -> None:
+        self._write_times.extend(since for _, since in self._written.feed(data, now))
+
+    def _on_data(self, data: bytes) -> None:
+        now = asyncio.get_running_loop().time()
+        for text, _ in self._arrived.feed(data, now):
+            written = self._write_times.popleft() if self._write_times else now
+            self.received.append(ReceivedLine(text, written, now))
+        super()._on_data(data)
+
+    async def stop(self) -> None:
+        await super().stop()
+        self._written, self._arrived = _LineClock(), _LineClock()  # a replug starts clean
+        self._write_times.clear()
+
+
+# -- the measurements ---------------------------------------------------------------------------
+
+PREFIX = "armhand-bench"
+FAR_Q = [60.0, 30.0, 100.0, 0.0, 45.0, 0.0]
+READY_Q = [0.0, 30.0, 100.0, 0.0, 45.0, 0.0]
+_POLL_WORDS = ("DSTATE", "JPOSF", "PPOSF", "ERROR")
+_QUERY_LINES = {"get_state": "1;1;DSTATE", "get_joints": "1;9;JPOSF"}  # the same lines the polls send
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def _percentile(values: list[float], q: float) -> float:
+    ordered = sorted(values)
+    return ordered[min(len(ordered) - 1, max(0, round(q / 100 * (len(ordered) - 1))))]
+
+
+@dataclass
+class _Bench:
+    sim: TimedCR1Simulator
+    server: ArmServer
+    client: Cell
+    loop: asyncio.AbstractEventLoop
+
+    def answer_bytes(self, word: str) -> int:
+        """Length (with CR) of the controller's latest answer to `word`."""
+        for line, answer in reversed(self.sim.controller.history):
+            if line.split(";", 2)[-1] == word:
+                return len(answer) + 1
+        raise RuntimeError(f"no {word} answer seen")
+
+    def command_lines_since(self, mark: int) -> list[ReceivedLine]:
+        return [r for r in list(self.sim.received)[mark:] if not r.text.split(";", 2)[-1].startswith(_POLL_WORDS)]
+
+
+@contextlib.asynccontextmanager
+async def _bench_cell() -> AsyncIterator[_Bench]:
+    from armhand.arm.server import ArmServer
+    from armhand.client import Cell
+    from armhand.runtime import Node
+    from armhand.runtime.zenoh_config import build_config
+    from armhand.schemas import KeySpace
+
+    with tempfile.TemporaryDirectory() as tmp:
+        port = str(Path(tmp) / "cr1")
+        sim = TimedCR1Simulator(link_path=port, initial_q=READY_Q)
+        await sim.start()
+        endpoint = f"tcp/127.0.0.1:{_free_port()}"
+        node = await Node.open(build_config(listen=[endpoint], multicast_scouting=False), KeySpace(PREFIX), "arm")
+        server = ArmServer(node, port)
+        stop = asyncio.Event()
+        task = asyncio.create_task(server.run(stop))
+        client = await Cell.open(prefix=PREFIX, connect=[endpoint], multicast_scouting=False)
+        try:
+            async with asyncio.timeout(30):
+                while not server.line.connected:
+                    await asyncio.sleep(0.02)
+            await asyncio.sleep(0.5)
+            yield _Bench(sim, server, client, asyncio.get_running_loop())
+        finally:
+            client.close()
+            stop.set()
+            await task
+            node.close()
+            await sim.stop()
+
+
+async def _state_rate(bench: _Bench, seconds: float, *, moving: bool) -> tuple[int, float, float]:
+    """States received (with `moving` as asked), the seconds they took, and the most the
+    line allows for the polls the server made meanwhile (states a second): each poll
+    exchange occupies the line for its request and answer at the baud, or, while a move
+    runs, at least the manual's spacing between messages."""
+    times: list[float] = []
+
+    def on_state(state: dict) -> None:
+        if state.get("moving") == moving and state.get("connected"):
+            times.append(bench.loop.time())
+
+    subscription = bench.client.arm.subscribe(on_state)
+    await asyncio.sleep(seconds)
+    subscription.undeclare()
+    if len(times) < 2:
+        return len(times), seconds, float("nan")
+    framing, gap = bench.server.framing, bench.server.line.move_gap_s if moving else 0.0
+    busy, cycles = 0.0, 0
+    for line in list(bench.sim.received):
+        # A state goes out after its cycle: count the cycles whose lines reached the controller
+        # between the first and the last state received.
+        if not times[0] <= line.complete_at < times[-1]:
+            continue
+        word = line.text.split(";", 2)[-1]
+        if word in ("DSTATE", "JPOSF"):
+            cycles += word == "DSTATE"
+            busy += max(gap, framing.wire_time_s(len(line.text) + 1 + bench.answer_bytes(word)))
+    return len(times) - 1, times[-1] - times[0], cycles / busy if busy else float("nan")
+
+
+@dataclass
+class _Latencies:
+    to_first_byte: list[float]  # ms, request -> the command's first byte written on the line
+    to_reply: list[float]  # ms, request -> reply at the client
+    on_the_line: list[float]  # ms, first byte written -> the answer's CR read by the server
+    off_the_line: list[float]  # ms, to_first_byte + (answer read by the server -> reply at the client)
+    request_bytes: int
+    answer_bytes: int
+
+
+async def _latency(bench: _Bench, op: str, fields: dict, n: int, *, spread_s: float = 0.0) -> _Latencies:
+    """`n` commands; with `spread_s`, each after a random pause so it meets the polls at any phase.
+    A query op (its line is the same as a poll's) is timed with polling paused only."""
+    result = _Latencies([], [], [], [], 0, 0)
+    for _ in range(n):
+        if spread_s:
+            await asyncio.sleep(random.uniform(0.0, spread_s))
+        mark = len(bench.sim.received)
+        started = bench.loop.time()
+        await bench.client.arm.command(op, **fields)
+        replied = bench.loop.time()
+        answer = bench.server.line.last_answer  # the command's (a poll may follow only after the reply)
+        sent = _QUERY_LINES.get(op)
+        since = list(bench.sim.received)[mark:]
+        line = (bench.command_lines_since(mark) if sent is None else [r for r in since if r.text == sent])[-1]
+        result.request_bytes, result.answer_bytes = len(line.text) + 1, len(answer.reply.raw)
+        first = (line.written_at - started) * 1000
+        result.to_first_byte.append(first)
+        result.to_reply.append((replied - started) * 1000)
+        if sent is not None or spread_s == 0.0:
+            result.on_the_line.append((answer.received_at - line.written_at) * 1000)
+            result.off_the_line.append(first + (replied - answer.received_at) * 1000)
+    return result
+
+
+async def _measure(idle_s: float, n: int) -> list[dict]:
+    rows: list[dict] = []
+    async with _bench_cell() as bench:
+        framing = bench.server.framing
+        gap = bench.server.line.move_gap_s
+        count, seconds, limit = await _state_rate(bench, idle_s, moving=False)
+        rows.append({"what": "ArmState / s, idle (DSTATE; JPOSF once a second)", "n": count,
+                     "measured": count / seconds, "reference": limit, "unit": "1/s",
+                     "note": f"line max for these polls at {framing}"})
+
+        arm = bench.client.arm
+        await arm.cntl(True)
+        await arm.servo(True)
+        await arm.jovrd(10)
+        await arm.mvj(FAR_Q)  # 60 deg of J1 at 15 deg/s: about 4 s
+        await asyncio.sleep(0.3)
+        count, seconds, limit = await _state_rate(bench, 3.0, moving=True)
+        rows.append({"what": f"ArmState / s, moving (DSTATE + JPOSF, {gap * 1000:.0f} ms apart)", "n": count,
+                     "measured": count / seconds, "reference": limit, "unit": "1/s",
+                     "note": "line max with the manual's spacing while a move runs"})
+        await arm.wait_stop(timeout_s=30)
+        await arm.jovrd(100)
+
+        ops = (("ovrd", {"value": 100}, "EXECOVRD 100"), ("get_state", {}, "DSTATE"), ("get_joints", {}, "JPOSF"))
+        bench.server.poller.pause()
+        await asyncio.sleep(0.3)  # the poll in flight ends
+        for op, fields, sent in ops:
+            await _latency(bench, op, fields, 3)  # warm up
+            m = await _latency(bench, op, fields, n)
+            wire = framing.wire_time_s(m.request_bytes + m.answer_bytes) * 1000
+            rows += [
+                {"what": f"{op} ({sent}), line free: request -> first byte", "n": n, **_stats(m.to_first_byte),
+                 "reference": 0.0, "unit": "ms", "note": "nothing on the wire yet: Zenoh + server"},
+                {"what": f"{op} ({sent}), line free: request -> reply", "n": n, **_stats(m.to_reply),
+                 "reference": wire, "unit": "ms",
+                 "note": f"reference: wire time of {m.request_bytes} + {m.answer_bytes} characters"},
+                {"what": f"{op} ({sent}), line free: first byte -> answer read", "n": n, **_stats(m.on_the_line),
+                 "reference": wire, "unit": "ms", "note": "the simulated line and controller (paced at the baud)"},
+                {"what": f"{op} ({sent}), line free: Zenoh + server", "n": n, **_stats(m.off_the_line),
+                 "reference": 0.0, "unit": "ms", "note": "request -> first byte, plus answer read -> reply"},
+            ]  # fmt: skip
+        rows += await _move_latency(bench, max(5, n // 2))
+        bench.server.poller.resume()
+        await asyncio.sleep(0.3)
+        for op, fields, sent in ops[:1]:
+            m = await _latency(bench, op, fields, n, spread_s=0.2)
+            wire = framing.wire_time_s(m.request_bytes + m.answer_bytes) * 1000
+            rows.append({"what": f"{op} ({sent}), polling on: request -> reply", "n": n, **_stats(m.to_reply),
+                         "reference": wire, "unit": "ms", "note": "waits for the poll exchange on the line, if any"})
+    return rows
+
+
+async def _move_latency(bench: _Bench, n: int) -> list[dict]:
+    """mvj to 6 numbers: checked (limits, duration) in a worker thread, then `EXECJAH1=(...)`
+    and `EXECMOV JAH1` back to back. Polling is paused; it runs between the moves so that
+    each one's end is seen."""
+    framing = bench.server.framing
+    first, reply, off, wire = [], [], [], []
+    for i in range(n):
+        target = [1.0 if i % 2 == 0 else 0.0, 30.0, 100.0, 0.0, 45.0, 0.0]
+        mark = len(bench.sim.received)
+        started = bench.loop.time()
+        await bench.client.arm.mvj(target)
+        replied = bench.loop.time()
+        answer = bench.server.line.last_answer
+        setup, move = bench.command_lines_since(mark)[-2:]
+        first.append((setup.written_at - started) * 1000)
+        reply.append((replied - started) * 1000)
+        off.append(first[-1] + (replied - answer.received_at) * 1000)
+        wire.append(framing.wire_time_s(len(setup.text) + len(move.text) + 2 + 2 * len(b"QoK\r")) * 1000)
+        bench.server.poller.resume()
+        await bench.client.arm.wait_stop(timeout_s=10)
+        bench.server.poller.pause()
+        await asyncio.sleep(0.3)  # the poll in flight ends
+    return [
+        {"what": "mvj (JAH1 + MOV JAH1), line free: request -> reply", "n": n, **_stats(reply),
+         "reference": statistics.median(wire), "unit": "ms", "note": "reference: wire time of both lines and answers"},
+        {"what": "mvj (JAH1 + MOV JAH1), line free: Zenoh + server", "n": n, **_stats(off),
+         "reference": 0.0, "unit": "ms", "note": "includes the limit check and the duration model"},
+    ]
+
+
+def _stats(values: list[float]) -> dict:
+    return {"measured": statistics.median(values), "p90": _percentile(values, 90)}
+
+
+def run_arm_bench(idle_s: float = 5.0, n: int = 20) -> list[dict]:
+    return asyncio.run(_measure(idle_s, n))
+
+
+def format_rows(rows: list[dict]) -> str:
+    lines = [f"{'measurement':<56} {'n':>4} {'measured':>9} {'p90':>8} {'reference':>9} {'unit':>4}  note"]
+    for r in rows:
+        p90 = f"{r['p90']:8.1f}" if "p90" in r else " " * 8
+        lines.append(f"{r['what']:<56} {r['n']:>4} {r['measured']:>9.2f} {p90} {r['reference']:>9.2f} {r['unit']:>4}"
+                     f"  {r['note']}")
+    return "\n".join(lines)
+
+
+def main() -> None:
+    print(format_rows(run_arm_bench()))
+
+
+if __name__ == "__main__":
+    main()

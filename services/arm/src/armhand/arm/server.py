@@ -1,0 +1,135 @@
+"""The arm device server: the RV-2A on Zenoh, MELFA R-protocol on the CR1's serial line.
+
+    P/arm/state  ArmState after every poll cycle (DSTATE + JPOSF), as often as the line allows
+    P/arm/cmd    every ArmCommand of system.md 4 -> one reply, after the controller answered
+    P/arm/event  accepted, started, done, stopped, error, refused, alarm, alarm_reset,
+                 connected, disconnected (reliable)
+
+The parts: `arm_line` (one command in flight, timeouts, pacing), `arm_poller` (state and
+the handshake), `arm_motion_tracker` (when moves end), `arm_commands` and `arm_motions`
+(the ops), `arm_targets` and `arm_validation` (checks before the wire), `arm_requests`
+(controller refusals into the contract's codes). A refused command sends no byte."""
+
+from __future__ import annotations
+
+import asyncio
+from typing import Any
+
+from armhand.arm.arm_commands import ArmCommands
+from armhand.arm.arm_line import DEFAULT_ANSWER_MARGIN_S, DEFAULT_MOVE_GAP_S, ControllerLine
+from armhand.arm.arm_model import ArmModel
+from armhand.arm.arm_motion_tracker import MotionTracker
+from armhand.arm.arm_motions import ArmMotions
+from armhand.arm.arm_poller import ArmPoller
+from armhand.arm.arm_refusals import ControllerRefused
+from armhand.arm.arm_requests import ArmRequests
+from armhand.arm.arm_targets import VariableMirror
+from armhand.kinematics import RV2A, default_rv2a, warmup
+from armhand.runtime import Node, Refused
+from armhand.runtime.serial_link import LineFraming, SerialLink
+from armhand.schemas import arm as msg
+from armhand.schemas import ops_of
+from armhand.schemas.events import Event
+
+__all__ = ["ArmServer"]
+
+# Ops that only read: no `accepted` event for them (a monitor polling get_state would flood it).
+_QUERIES = (msg.GetState, msg.GetPosition, msg.GetFlag, msg.GetJoints, msg.WaitStop)
+
+
+class ArmServer:
+    def __init__(self, node: Node, port: str, *, baud: int = 9600, framing: str = "8E2",
+                 state_hz: float | None = None, move_gap_s: float = DEFAULT_MOVE_GAP_S,
+                 answer_margin_s: float = DEFAULT_ANSWER_MARGIN_S, robot: RV2A | None = None) -> None:
+        self.node = node
+        self.robot = robot if robot is not None else default_rv2a()
+        self.framing = LineFraming.parse(baud, framing)
+        self.model = ArmModel.for_robot(self.robot)
+        self.mirror = VariableMirror()
+        self.tracker = MotionTracker(self.emit)
+        self.line = ControllerLine(port, self.framing, handshake=self._handshake, on_change=self._link_changed,
+                                   log=node.log, answer_margin_s=answer_margin_s, move_gap_s=move_gap_s,
+                                   moving=lambda: self.tracker.moving)
+        self.poller = ArmPoller(self.line, self.model, self.tracker, emit=self.emit, publish=self.publish_state,
+                                log=node.log, state_hz=state_hz)
+        self.requests = ArmRequests(self.line, self.model, self.tracker, self.mirror)
+        self.commands = ArmCommands(self.requests, self.model, self.tracker, self.mirror, self.poller, self.emit)
+        self.motions = ArmMotions(self.requests, self.model, self.tracker, self.mirror, self.robot)
+        self._state_pub = node.publisher(node.keys.arm_state)
+        self._event_pub = node.publisher(node.keys.arm_event, reliable=True)
+        c = self.commands
+        self._handlers = {
+            msg.Cntl: c.cntl, msg.Servo: c.servo, msg.Stop: c.stop, msg.Reset: c.reset,
+            msg.SetPosition: c.set_position, msg.SetJoints: c.set_joints, msg.Tool: c.frame, msg.Base: c.frame,
+            msg.SpdCmd: c.spd, msg.Ovrd: c.ovrd, msg.Jovrd: c.jovrd, msg.Accel: c.accel,
+            msg.GetState: c.get_state, msg.WaitStop: c.wait_stop, msg.GetPosition: c.get_position,
+            msg.GetFlag: c.get_flag, msg.GetJoints: c.get_joints,
+            msg.Acquire: self._lease, msg.Release: self._lease,
+            **{kind: self.motions.move for kind in msg.MOTION_COMMANDS},
+        }  # fmt: skip
+
+    # -- lifecycle ------------------------------------------------------------------------------
+
+    async def run(self, stop: asyncio.Event) -> None:
+        # Load (or compile) the kinematics kernels now, off the loop: the first move must not
+        # be the slow one.
+        await asyncio.to_thread(warmup)
+        self.node.serve(self.node.keys.arm_cmd, self.handle, msg.ArmCommand, ops=ops_of(*msg.ARM_COMMANDS))
+        tasks = [asyncio.create_task(self.line.run()), asyncio.create_task(self.poller.run())]
+        try:
+            await stop.wait()
+        finally:
+            for task in tasks:
+                task.cancel()
+            _, stuck = await asyncio.wait(tasks, timeout=3.0)
+            if stuck:
+                self.node.log.error("shutdown_stuck", tasks=len(stuck))
+
+    async def _handshake(self, link: SerialLink) -> None:
+        await self.poller.handshake(link)
+
+    def _link_changed(self, connected: bool, reason: str) -> None:
+        if connected:
+            warning = self.poller.frames_warning
+            self.emit("connected", reason + (f"; {warning}" if warning else ""), level="warning" if warning else "info",
+                      data={"port": self.line.link.url, "framing": str(self.framing), "frames_warning": warning})
+        else:
+            self.tracker.link_lost(reason)
+            self.emit("disconnected", reason, level="error")
+        self.publish_state()
+
+    # -- state and events -----------------------------------------------------------------------
+
+    def state(self) -> msg.ArmState:
+        return self.model.to_state(connected=self.line.connected, moving=self.tracker.moving)
+
+    def publish_state(self) -> None:
+        self._state_pub.publish(self.state())
+
+    def emit(self, kind: str, message: str, *, level: str = "info", op: str | None = None, data: dict | None = None) -> None:
+        self._event_pub.publish(Event(kind=kind, level=level, message=message, op=op, data=data or {}))  # type: ignore[arg-type]
+
+    # -- commands -------------------------------------------------------------------------------
+
+    async def handle(self, command: Any) -> Any:
+        kind = type(command)  # exact type: Mvs is a subclass of Mov, Mvc of Mvr
+        op = kind.__struct_config__.tag
+        handler = self._handlers.get(kind)
+        try:
+            if handler is None:
+                raise Refused("bad_request", f"op {op!r} is not served by the arm")
+            result = await handler(command)
+        except ControllerRefused as refusal:
+            self.emit("error", refusal.message, level="error", op=op, data={"code": refusal.code, "no": refusal.no})
+            raise
+        except Refused as refusal:
+            self.emit("refused", refusal.message, level="warning", op=op, data={"code": refusal.code})
+            raise
+        if kind not in _QUERIES:
+            if kind not in msg.MOTION_COMMANDS:  # a move's acceptance comes from the tracker
+                self.emit("accepted", op, op=op, data=result if isinstance(result, dict) else {})
+            self.publish_state()
+        return result
+
+    async def _lease(self, command: msg.Acquire) -> dict:
+        raise Refused("bad_request", "exclusive motion control (acquire/release) is not built yet (issue 8)")
