@@ -18,8 +18,10 @@ DESCRIPTION = """Run benchmarks on this machine and print their tables.
 
   kin   FK/IK throughput at N = 1, 100, 10,000 (with py-opw-kinematics as a peer when
         installed) and the kinematics service's round trip next to a raw Zenoh echo
-  arm   arm server: state rate against the link's maximum, command latency (issue 4)
-  hand  hand server: command latency, wire time of a 16-servo move, state rate (issue 5)
+  arm   arm server: state rate against the link's maximum, command latency
+  hand  hand server: command latency, wire time of a 16-servo move, state rate
+  coord start and end skew of synchronised arm+hand steps, as the simulators saw them
+  monitor  the Rerun monitor's CPU cost at the devices' full state rates
 
 Speed claims in the README come from these tables, with the machine they ran on."""
 
@@ -31,6 +33,8 @@ PARTS: dict[str, list[tuple[str, str, str, str]]] = {
     ],
     "arm": [("arm server", "armhand.arm.bench", "run_arm_bench", "format_rows")],
     "hand": [("hand server", "armhand.hand.bench", "run_hand_bench", "format_rows")],
+    "coord": [("coordinator sync skew", "armhand.coordinator.bench", "run_coord_bench", "format_rows")],
+    "monitor": [("monitor cost", "armhand.client.monitor.bench", "run_monitor_bench", "format_rows")],
 }
 
 

@@ -1,0 +1,47 @@
+"""`armhand urdf`: the URDF of the arm with the hand on its flange, from the descriptions."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+HELP = "export the URDF of the arm with the hand"
+DESCRIPTION = """Write the URDF of the RV-2A with the TALOS hand on its flange (through the HANDHUB),
+generated from the robot descriptions, so it follows any recalibration.
+
+Frames: base_link, link1..link6 (modified-DH frames), flange, tool0, palm, and per finger
+<finger>_base, <finger>_link1..4, <finger>_tip (fingers: index, middle, ring, little, thumb).
+Joints joint1..joint6 take the controller's angles (J1..J6); the hand's 16 actuated joints
+are <finger>_joint1..4 (fingers 1-4 have no joint1). Units: metres, radians.
+
+  armhand urdf -o cell.urdf                 # then: rerun cell.urdf
+  armhand urdf --arm-only --arm-description my_rv2a.toml"""
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("-o", "--output", type=Path, metavar="FILE", help="write here (default: standard output)")
+    only = parser.add_mutually_exclusive_group()
+    only.add_argument("--arm-only", action="store_true", help="the arm alone (ends at tool0)")
+    only.add_argument("--hand-only", action="store_true", help="the hand alone (root: palm)")
+    parser.add_argument("--arm-description", type=Path, metavar="FILE", help="arm description TOML (default: packaged rv2a.toml)")
+    parser.add_argument("--hand-description", type=Path, metavar="FILE", help="hand description TOML (default: packaged talos.toml)")
+
+
+def run(args: argparse.Namespace) -> int:
+    from armhand.client.monitor.urdf import cell_urdf
+    from armhand.kinematics import ArmDescription, HandDescription
+
+    try:
+        arm = ArmDescription.from_file(args.arm_description) if args.arm_description else None
+        hand = HandDescription.from_file(args.hand_description) if args.hand_description else None
+        text = cell_urdf(arm, hand, with_arm=not args.hand_only, with_hand=not args.arm_only)
+    except (OSError, ValueError) as error:
+        print(f"armhand urdf: {error}", file=sys.stderr)
+        return 2
+    if args.output is None:
+        sys.stdout.write(text)
+    else:
+        args.output.write_text(text)
+        print(f"wrote {args.output} ({text.count('<joint ')} joints, {text.count('<link ')} links)", file=sys.stderr)
+    return 0
