@@ -2,7 +2,15 @@
 
 from __future__ import annotations
 
+import socket
+
 from armhand.runtime.zenoh_config import build_config
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
 
 
 def listen_config(endpoint: str):

@@ -272,7 +272,7 @@ def test_camera_images_are_logged_bare_or_in_a_map(tmp_path, zenoh_endpoint):
 
 def test_an_unreachable_viewer_neither_loses_states_nor_holds_the_exit(tmp_path, zenoh_endpoint, monkeypatch):
     import rerun as rr
-    from conftest import free_port
+    from zenoh_helpers import free_port
 
     from armhand.client.monitor import session
 

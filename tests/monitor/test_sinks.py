@@ -7,7 +7,7 @@ import socket
 
 import pytest
 import rerun as rr
-from conftest import free_port
+from zenoh_helpers import free_port
 
 from armhand.client.monitor.sinks import SinkError, add_sink_arguments, open_sinks, viewer_url
 

@@ -68,7 +68,9 @@ class MotionTracker:
         self._idle.clear()
         predicted = "" if predicted_s is None else f": predicted {predicted_s:.2f} s"
         self._emit("accepted", f"{op} {description}{predicted}", op=op,
-                   data={"predicted_s": predicted_s, "target": description})
+                   data={"predicted_s": predicted_s, "target": description,
+                         # The joints the move ends at: monitors draw the target pose from it.
+                         **({"final_q": [round(float(v), 6) for v in final_q]} if final_q is not None else {})})
 
     def stop_requested(self, reason: str, *, cancels_queued: bool = True) -> None:
         """A STOP or SRVOFF the controller accepted (`cancels_queued`: moves waiting in mode

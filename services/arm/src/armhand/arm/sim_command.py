@@ -12,14 +12,12 @@ The fourth word is the pty path. SIGINT / SIGTERM stop it cleanly (exit 0).
 from __future__ import annotations
 
 import argparse
-import asyncio
-import signal
 import sys
 
 from armhand.arm.simulator.controller import INITIAL_Q
 from armhand.arm.simulator.cr1_simulator import CR1_FRAMING, CR1Simulator
 from armhand.runtime import logs
-from armhand.runtime.pty_link import LinkPathInUse
+from armhand.runtime.simulator_process import run_simulator
 
 __all__ = ["DESCRIPTION", "HELP", "add_arguments", "run"]
 
@@ -74,25 +72,5 @@ def run(args: argparse.Namespace) -> int:
     except ValueError as exc:
         print(f"armhand sim cr1: {exc}", file=sys.stderr)
         return 2
-    try:
-        return asyncio.run(_serve(simulator))
-    except (LinkPathInUse, OSError) as exc:
-        print(f"armhand sim cr1: {exc}", file=sys.stderr)
-        return 1
+    return run_simulator(simulator, "cr1")
 
-
-async def _serve(simulator: CR1Simulator) -> int:
-    loop = asyncio.get_running_loop()
-    stop = asyncio.Event()
-    for signum in (signal.SIGINT, signal.SIGTERM):
-        loop.add_signal_handler(signum, stop.set)
-    try:
-        path = await simulator.start()
-        link = f" link {simulator.link_path}" if simulator.link_path else ""
-        print(f"cr1 simulator on {path}{link}", flush=True)
-        await stop.wait()
-    finally:
-        await simulator.stop()
-        for signum in (signal.SIGINT, signal.SIGTERM):
-            loop.remove_signal_handler(signum)
-    return 0

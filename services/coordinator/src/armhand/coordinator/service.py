@@ -121,6 +121,9 @@ class Coordinator:
         if missing:
             raise Refused("not_ready", f"{' and '.join(missing)} server{'s are' if len(missing) > 1 else ' is'} not running")
         sequence = self._resolve(command)
+        for step in sequence.steps:
+            if step.vision is not None:
+                await self.vision.wait_fresh(step.vision.label, step.vision.camera)
         start = self._arm_start()
         lo, hi = await self._hand_limits()
         steps = self.planner.plan(sequence, start, lo, hi)

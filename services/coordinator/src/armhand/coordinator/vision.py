@@ -3,6 +3,7 @@ the camera's extrinsics, refused when stale."""
 
 from __future__ import annotations
 
+import asyncio
 import time
 from dataclasses import dataclass
 
@@ -30,6 +31,7 @@ class VisionTracker:
         self.cell = cell
         self.latest: dict[str, VisionObjects] = {}
         self.rejected = 0
+        self._arrived = asyncio.Event()
 
     def on_objects(self, key: str, payload: bytes) -> None:
         """Subscriber callback for P/vision/<camera>/objects (runs on the event loop)."""
@@ -39,6 +41,26 @@ class VisionTracker:
             self.rejected += 1  # a bad publication is ignored, never fatal
             return
         self.latest[message.camera] = message
+        self._arrived.set()
+        self._arrived.clear()  # wakes current waiters only: each waits for the next message
+
+    async def wait_fresh(self, label: str, camera: str | None = None, timeout: float = 2.0) -> None:
+        """Give a camera that is briefly late (a loaded PC, a dropped frame) up to `timeout`
+        to deliver a fresh detection before the sequence is refused as stale."""
+        loop = asyncio.get_running_loop()
+        deadline = loop.time() + timeout
+        while True:
+            try:
+                self.find(label, camera)
+                return
+            except Refused:
+                if loop.time() >= deadline:
+                    return  # planning will refuse with the reason
+            try:
+                async with asyncio.timeout(max(0.0, deadline - loop.time())):
+                    await self._arrived.wait()
+            except TimeoutError:
+                return
 
     def find(self, label: str, camera: str | None = None, now: float | None = None) -> Detection:
         """The freshest, best-scoring object with `label` (on `camera`, or any camera)."""

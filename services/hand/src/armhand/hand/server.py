@@ -256,16 +256,23 @@ class HandServer:
 
     async def stop(self) -> dict:
         self._require_link()
-        line = b"".join(encode(StopServo(ch)) for ch in self.channels)
+        # As for moves, a Q behind the STOPs is the controller's word that it took them.
+        parser = ReplyParser()
+        line = b"".join(encode(StopServo(ch)) for ch in self.channels) + parser.send(QueryMoving())
 
-        async def write(link: SerialLink) -> None:
+        async def write(link: SerialLink) -> bool:
             link.write(line)
-            await link.drain()
+            answer = await link.read_exactly(1, timeout=0.2 + 3 * self.framing.wire_time_s(len(line) + 1))
+            return parser.feed(answer)[0].moving
 
         try:
-            await self.link.exchange(write)
+            still_moving = await self.link.exchange(write)
         except NotConnected as error:
             raise Refused("not_ready", f"the SSC-32 is not connected ({error})") from None
+        except SerialTimeout:
+            raise Refused("timeout", "the SSC-32 did not acknowledge the stop (no answer to Q)") from None
+        if still_moving:
+            self.node.log.warning("stop_not_confirmed", detail="Q answered '+' after STOP on every channel")
         self._last_move_sent = asyncio.get_running_loop().time()
         self.targets.clear()  # the servos hold wherever they stopped
         was_moving = self.moving

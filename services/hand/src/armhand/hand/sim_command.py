@@ -13,12 +13,10 @@ them to every command; `run` falls back to "warning" when called without them.
 from __future__ import annotations
 
 import argparse
-import asyncio
-import signal
 import sys
 
 from armhand.runtime import logs
-from armhand.runtime.pty_link import LinkPathInUse
+from armhand.runtime.simulator_process import run_simulator
 
 from armhand.hand.calibration import CalibrationError
 from armhand.hand.calibration_file import load_calibration
@@ -64,25 +62,5 @@ def run(args: argparse.Namespace) -> int:
                                own_speed_us_per_s=calibration.own_speed_us_per_s(),
                                initial_pulses=initial, version=args.version_string,
                                pace_input=not args.no_pace_input)
-    try:
-        return asyncio.run(_serve(simulator))
-    except (LinkPathInUse, OSError) as exc:
-        print(f"armhand sim ssc32: {exc}", file=sys.stderr)
-        return 1
+    return run_simulator(simulator, "ssc32")
 
-
-async def _serve(simulator: Ssc32Simulator) -> int:
-    loop = asyncio.get_running_loop()
-    stop = asyncio.Event()
-    for signum in (signal.SIGINT, signal.SIGTERM):
-        loop.add_signal_handler(signum, stop.set)
-    try:
-        path = await simulator.start()
-        link = f" link {simulator.link_path}" if simulator.link_path else ""
-        print(f"ssc32 simulator on {path}{link}", flush=True)
-        await stop.wait()
-    finally:
-        await simulator.stop()
-        for signum in (signal.SIGINT, signal.SIGTERM):
-            loop.remove_signal_handler(signum)
-    return 0

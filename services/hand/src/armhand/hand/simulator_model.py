@@ -23,6 +23,8 @@ Behaviour modelled (devices.md 4.2):
 
 from __future__ import annotations
 
+from collections import deque
+
 from collections.abc import Mapping
 from dataclasses import dataclass
 
@@ -89,6 +91,9 @@ class Ssc32Model:
             if pulse:
                 self._ramps[channel] = _Ramp(pulse, pulse, 0.0, 0.0)
         self.last_move_duration_s: float | None = None  # for tests and logs
+        # (start time, duration) of recent group moves, on the model's clock: benchmarks
+        # measure arm/hand start and end skew from it.
+        self.move_history: deque[tuple[float, float]] = deque(maxlen=1000)
 
     # -- state ----------------------------------------------------------------------------
 
@@ -163,3 +168,4 @@ class Ssc32Model:
         for channel, (start, target) in ramping.items():
             self._ramps[channel] = _Ramp(start, target, now, now + duration)
         self.last_move_duration_s = duration
+        self.move_history.append((now, duration))

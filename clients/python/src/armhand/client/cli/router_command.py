@@ -1,0 +1,116 @@
+"""`armhand router`: a Zenoh router (the Python session in router mode) from a json5 config.
+
+Zenoh 1.9+ peers do not relay for one another, so hosts on different subnets, and untrusted
+hosts that must pass an access-control list, meet through a router. This command is that
+router for labs that have no `zenohd` binary (the Python package does not ship it); the same
+deploy/router.json5 also runs under the official `zenohd -c`. zenohd plugins (REST,
+storages) are not available here."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import signal
+import sys
+import threading
+
+import zenoh
+
+from armhand.runtime.zenoh_config import config_from_args
+
+HELP = "run a Zenoh router from a json5 config"
+DESCRIPTION = """Run a Zenoh router until Ctrl-C / SIGTERM.
+
+  armhand router --zenoh-config deploy/router.json5
+  armhand router --zenoh-config deploy/security/router-mtls-acl.json5
+  armhand router --listen tcp/0.0.0.0:7447          (no file: router on the given endpoints)
+
+The mode is always router (a file saying otherwise is overridden, with a warning). --listen,
+--connect and --no-multicast-scouting replace the file's values. Prints the endpoints it
+listens on (as the router's admin space reports them), then the hosts as they come and go."""
+
+DEFAULT_LISTEN = "tcp/0.0.0.0:7447"
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--quiet", action="store_true", help="do not print hosts connecting and leaving")
+
+
+def _build(args: argparse.Namespace) -> zenoh.Config:
+    config = config_from_args(args)
+    mode = json.loads(config.get_json("mode") or "null")
+    if args.zenoh_mode not in (None, "router"):
+        raise ValueError(f"--zenoh-mode {args.zenoh_mode}: this command only runs a router")
+    if args.zenoh_config and mode not in (None, "router"):
+        print(f"armhand router: {args.zenoh_config} says mode {mode!r}; running as router", file=sys.stderr)
+    config.insert_json5("mode", '"router"')
+    if not json.loads(config.get_json("listen/endpoints") or "[]"):
+        config.insert_json5("listen/endpoints", json.dumps([DEFAULT_LISTEN]))
+    return config
+
+
+def _locators(session: zenoh.Session, config: zenoh.Config) -> list[str]:
+    """What the router really listens on (port 0 resolved, 0.0.0.0 expanded), from its own
+    admin space; the configured endpoints when the admin space is disabled."""
+    zid = session.info.zid()
+    try:
+        for reply in session.get(f"@/{zid}/router", timeout=2.0):
+            if reply.ok is not None:
+                return list(json.loads(reply.ok.payload.to_string()).get("locators", []))
+    except zenoh.ZError:
+        pass
+    return list(json.loads(config.get_json("listen/endpoints") or "[]"))
+
+
+def run(args: argparse.Namespace) -> int:
+    # Zenoh's own warnings are the router's diagnostics (a refused certificate, a failed login
+    # shows up only there), so they are on unless --log-level error; RUST_LOG overrides.
+    zenoh.init_log_from_env_or({"debug": "debug", "error": "error"}.get(args.log_level, "warn"))
+    try:
+        config = _build(args)
+    except (ValueError, zenoh.ZError) as error:
+        print(f"armhand router: {error}", file=sys.stderr)
+        return 2
+    stop = threading.Event()
+    # Handlers go in before the session opens, so a SIGTERM during start-up still closes it.
+    previous = {s: signal.signal(s, lambda *_: stop.set()) for s in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        session = zenoh.open(config)
+    except zenoh.ZError as error:
+        print(f"armhand router: cannot start: {error}", file=sys.stderr)
+        return 1
+    listener = None
+    try:
+        print(f"router {session.info.zid()} listening on:", flush=True)
+        for locator in _locators(session, config):
+            print(f"  {locator}", flush=True)
+        if not args.quiet:
+            # A transport listener shows hosts joining and leaving (lease expiry included),
+            # which is the first thing to look at when a host "cannot see the cell".
+            def on_transport(event) -> None:
+                what = "joined" if event.kind == zenoh.SampleKind.PUT else "left"
+                print(f"{what}: {event.transport.whatami} {event.transport.zid}", flush=True)
+
+            listener = _transport_listener(session, on_transport)
+        print("ready (Ctrl-C stops)", flush=True)
+        while not stop.wait(0.5):
+            pass
+        if listener is not None:
+            listener.undeclare()
+        return 0
+    finally:
+        session.close()
+        for signum, handler in previous.items():
+            signal.signal(signum, handler)
+        print("router closed", flush=True)
+
+
+def _transport_listener(session: zenoh.Session, callback):
+    """The transport-events listener, when this zenoh build has it (it is marked unstable)."""
+    declare = getattr(session.info, "declare_transport_events_listener", None)
+    if declare is None:
+        return None
+    try:
+        return declare(callback)
+    except (TypeError, zenoh.ZError):
+        return None

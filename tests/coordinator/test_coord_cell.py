@@ -1,0 +1,118 @@
+"""The coordinator against the real services (processes) and the simulators (this process)."""
+
+from __future__ import annotations
+
+import asyncio
+import signal
+
+import numpy as np
+import pytest
+
+from armhand.coordinator.bench import POSES, measure_sync
+from armhand.coordinator.sim_harness import SimulatedCellHarness
+from armhand.runtime import Refused
+
+SLOW = [[-20.0, 40.0, 90.0, 0.0, 45.0, 0.0], [30.0, 20.0, 110.0, 20.0, 30.0, 30.0]]
+
+
+def run(coro):
+    return asyncio.run(asyncio.wait_for(coro, 120))
+
+
+async def _ready(cell: SimulatedCellHarness, jovrd: int = 100) -> None:
+    arm = cell.client.arm
+    await arm.cntl(True)
+    await arm.servo(True)
+    await arm.jovrd(jovrd)
+    await arm.mvj(POSES[0])
+    await arm.wait_stop()
+
+
+def slow_sequence(name: str, steps: int = 4) -> dict:
+    return {"name": name, "steps": [
+        {"name": f"leg {i + 1}", "arm": {"op": "mvj", "target": SLOW[i % 2]}, "shape": ("power", "open")[i % 2]}
+        for i in range(steps)
+    ]}  # fmt: skip
+
+
+async def _wait_moving(cell: SimulatedCellHarness) -> None:
+    async with asyncio.timeout(10):
+        while not (cell.cr1.snapshot().moving and cell.ssc32.moving):
+            await asyncio.sleep(0.01)
+
+
+def test_synchronised_steps_start_and_end_together():
+    async def body():
+        async with SimulatedCellHarness(prefix="armhand-t-sync") as cell:
+            starts, ends = await measure_sync(cell, 4)
+            # Without start_at the hand would lead by a whole JPOSF poll (~0.1 s) or more.
+            assert np.all(np.abs(starts) < 0.05), starts
+            assert np.all(np.abs(ends) < 0.1), ends
+
+    run(body())
+
+
+def test_stop_aborts_and_both_devices_stop():
+    async def body():
+        async with SimulatedCellHarness(prefix="armhand-t-stop") as cell:
+            await _ready(cell, jovrd=15)
+            accepted = await cell.client.coord.run(sequence=slow_sequence("stoppable"))
+            await _wait_moving(cell)
+            await cell.client.coord.stop()
+            final = await cell.client.coord.follow(accepted["sequence"], timeout=10)
+            assert final["state"] == "aborted" and "stop" in final["reason"]
+            await asyncio.sleep(0.5)  # the CR1 decelerates over its ACCEL time
+            assert not cell.cr1.snapshot().moving and not cell.ssc32.moving
+
+    run(body())
+
+
+def test_device_refusal_mid_sequence_aborts_with_the_reason():
+    async def body():
+        async with SimulatedCellHarness(prefix="armhand-t-refusal") as cell:
+            await _ready(cell)
+            sequence = {"name": "refused", "steps": [
+                {"arm": {"op": "mvj", "target": POSES[1]}, "shape": "power"},
+                {"name": "release control", "arm": {"op": "cntl", "on": False}},
+                {"name": "move without control", "arm": {"op": "mvj", "target": POSES[0]}, "shape": "open"},
+            ]}  # fmt: skip
+            accepted = await cell.client.coord.run(sequence=sequence)
+            final = await cell.client.coord.follow(accepted["sequence"], timeout=20)
+            assert final["state"] == "aborted" and final["step"] == 3
+            assert "arm" in final["reason"] and "6020" in final["reason"]  # the controller's refusal, named
+            assert not cell.ssc32.moving  # the hand's stop was acknowledged before the abort was reported
+
+    run(body())
+
+
+def test_whole_sequence_is_refused_before_any_move():
+    async def body():
+        async with SimulatedCellHarness(prefix="armhand-t-validate") as cell:
+            await _ready(cell)
+            moves_before = len(cell.arm_motions()), len(cell.hand_moves())
+            bad = {"name": "bad", "steps": [{"shape": "open"}, {"name": "nowhere", "arm": {"op": "mov", "target": [2000.0, 0, 0, 0, 0, 0]}}]}
+            with pytest.raises(Refused) as error:
+                await cell.client.coord.run(sequence=bad)
+            assert error.value.code == "unreachable" and "step 2 (nowhere)" in error.value.message
+            await asyncio.sleep(0.3)
+            assert (len(cell.arm_motions()), len(cell.hand_moves())) == moves_before
+
+    run(body())
+
+
+@pytest.mark.parametrize("victim, survivor", [("arm", "hand"), ("hand", "arm")])
+def test_killing_a_device_server_mid_step_stops_the_other(victim, survivor):
+    async def body():
+        async with SimulatedCellHarness(prefix=f"armhand-t-kill-{victim}") as cell:
+            await _ready(cell, jovrd=15)
+            accepted = await cell.client.coord.run(sequence=slow_sequence(f"kill {victim}"))
+            await _wait_moving(cell)
+            child = next(c for c in cell.supervisor.children if c.name == victim)
+            child.process.send_signal(signal.SIGKILL)
+            final = await cell.client.coord.follow(accepted["sequence"], timeout=10)
+            assert final["state"] == "aborted" and victim in final["reason"]
+            await asyncio.sleep(0.5)
+            still_moving = cell.ssc32.moving if survivor == "hand" else cell.cr1.snapshot().moving
+            assert not still_moving, f"the {survivor} kept moving after the {victim} server died"
+
+    run(body())

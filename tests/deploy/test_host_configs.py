@@ -1,0 +1,82 @@
+"""deploy/hosts/*: every Zenoh json5 loads with zenoh.Config.from_file and has the properties the
+deployment relies on; every services.toml parses and names only services and keys that the
+services really read (the keys are taken from the serve commands' own flags, so a renamed
+flag makes this fail instead of a silently ignored setting)."""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import json
+import tomllib
+
+import pytest
+import zenoh
+from deploy_helpers import DEPLOY
+
+from armhand.coordinator.up_command import SERVICES
+
+HOSTS = ("arm-pc", "hand-pc", "vision-pc", "logger-pc", "operator")
+VARIANTS = ("lan", "routed", "mtls", "usrpwd")
+SERVE_MODULES = {
+    "arm": "armhand.arm.serve_command",
+    "hand": "armhand.hand.serve_command",
+    "kin": "armhand.kinematics.serve_command",
+    "coord": "armhand.coordinator.serve_command",
+}
+
+
+def _known_keys(service: str) -> set[str]:
+    """The [service] table keys: the serve command's own flags (settings_from_args mirrors them)."""
+    parser = argparse.ArgumentParser()
+    importlib.import_module(SERVE_MODULES[service]).add_arguments(parser)
+    return {action.dest for action in parser._actions if action.dest != "help"}
+
+
+def _get(config: zenoh.Config, key: str):
+    return json.loads(config.get_json(key))
+
+
+def test_every_host_has_every_file():
+    assert sorted(p.name for p in (DEPLOY / "hosts").iterdir()) == sorted(HOSTS)
+    for host in HOSTS:
+        assert {p.name for p in (DEPLOY / "hosts" / host).iterdir()} == {"services.toml", *(f"{v}.json5" for v in VARIANTS)}
+
+
+@pytest.mark.parametrize("host", HOSTS)
+@pytest.mark.parametrize("variant", VARIANTS)
+def test_zenoh_config_loads_and_detects_a_vanished_host_fast(host, variant):
+    config = zenoh.Config.from_file(str(DEPLOY / "hosts" / host / f"{variant}.json5"))
+    lease_ms, keep_alive = _get(config, "transport/link/tx/lease"), _get(config, "transport/link/tx/keep_alive")
+    assert lease_ms <= 1000 and keep_alive >= 3  # notes.md: lease 1000 -> ~0.8 s, budget 1.5 s
+    if variant == "lan":
+        assert _get(config, "mode") == "peer" and _get(config, "scouting/multicast/enabled") is True
+        return
+    # Behind the router every host is a client: a peer could be reached directly, around the ACL.
+    assert _get(config, "mode") == "client"
+    assert _get(config, "scouting/multicast/enabled") is False
+    endpoints = _get(config, "connect/endpoints")
+    assert endpoints and all("router.lab" in e for e in endpoints)
+    if variant == "mtls":
+        assert all(e.startswith("tls/") for e in endpoints)
+        tls = _get(config, "transport/link/tls")
+        assert tls["connect_certificate"].endswith(f"/{host}.crt") and tls["connect_private_key"].endswith(f"/{host}.key")
+        assert tls["root_ca_certificate"].endswith("/ca.crt") and tls["verify_name_on_connect"] is True
+        assert tls["enable_mtls"] is True  # else the client presents no certificate and is refused
+    if variant == "usrpwd":
+        assert _get(config, "transport/auth/usrpwd/user") == host
+
+
+@pytest.mark.parametrize("host", HOSTS)
+def test_services_toml_names_known_services_and_keys(host):
+    with open(DEPLOY / "hosts" / host / "services.toml", "rb") as f:
+        document = tomllib.load(f)
+    assert set(document) <= {"up", *SERVE_MODULES}, f"unknown tables {set(document) - {'up', *SERVE_MODULES}}"
+    services = document["up"]["services"]  # always explicit: a missing list means "every service"
+    assert set(services) <= set(SERVICES) and set(document["up"]) == {"services"}
+    for service in SERVE_MODULES:
+        unknown = set(document.get(service, {})) - _known_keys(service)
+        assert not unknown, f"[{service}] has keys no service reads: {unknown}"
+    for device in ("arm", "hand"):
+        if device in services:
+            assert document[device]["port"], f"{host} runs {device} but names no serial port"
