@@ -72,8 +72,8 @@ def test_server_refusals_send_no_byte(tmp_path, zenoh_endpoint):
                          arm.command("mov", target=[1, 2, 3]), arm.command("teleport")):
                 error = await refused(call)
                 assert error.code == "bad_request", error.message
-            error = await refused(arm.acquire("me"))
-            assert error.code == "bad_request" and "issue 8" in error.message
+            error = await refused(arm.acquire("me"))  # no liveliness token P/lease/me
+            assert error.code == "not_ready" and "lease/me" in error.message
 
             await asyncio.sleep(0.3)  # anything sent would have arrived by now
             assert cell.command_lines_since(mark) == []

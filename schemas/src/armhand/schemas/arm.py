@@ -14,6 +14,13 @@ Percent = Annotated[int, Meta(ge=1, le=100, description="percent, 1..100")]
 AccelPercent = Annotated[int, Meta(ge=1, le=400, description="percent, 1..400 (100 = 0.2 s to full speed)")]
 Spd = Annotated[float, Meta(gt=0, le=3500, description="linear tool speed, mm/s, up to 3500")]
 TimeoutS = Annotated[float, Meta(gt=0, le=3600, description="seconds")]
+ClientId = Annotated[str, Meta(min_length=1, max_length=64, pattern=r"^[A-Za-z0-9_.-]+$",
+                                description="a client's id, as in its lease token P/lease/<id>")]
+LeaseClient = Annotated[
+    str,
+    Meta(min_length=1, max_length=64, pattern=r"^[A-Za-z0-9_.-]+$",
+         description="extension: who sends the move; while a motion lease is held only its holder's moves are taken"),
+]
 StartAt = Annotated[
     float,
     Meta(gt=0, description="extension: UNIX time (s) at which the move must start on the device; the server "
@@ -111,6 +118,7 @@ class Mov(Command, tag="mov"):
     flag: Flag | None = None
     mode: Mode | None = None
     start_at: StartAt | None = None
+    client: LeaseClient | None = None
 
     def __post_init__(self) -> None:
         checks.position_target("target", self.target)
@@ -124,6 +132,7 @@ class Mvj(Command, tag="mvj"):
     target: str | list[float]
     mode: Mode | None = None
     start_at: StartAt | None = None
+    client: LeaseClient | None = None
 
     def __post_init__(self) -> None:
         checks.joint_target("target", self.target)
@@ -136,6 +145,7 @@ class Mvt(Command, tag="mvt"):
     straight: bool = False
     mode: Mode | None = None
     start_at: StartAt | None = None
+    client: LeaseClient | None = None
 
     def __post_init__(self) -> None:
         checks.position_target("target", self.target)
@@ -145,6 +155,7 @@ class Mvr(Command, tag="mvr"):
     targets: Annotated[list[PositionTarget], Meta(min_length=3, max_length=3, description="three positions")]
     mode: Mode | None = None
     start_at: StartAt | None = None
+    client: LeaseClient | None = None
 
     def __post_init__(self) -> None:
         for i, target in enumerate(self.targets):
@@ -201,7 +212,7 @@ class GetJoints(Command, tag="get_joints"):
 
 
 class Acquire(Command, tag="acquire"):
-    client: Annotated[str, Meta(min_length=1, max_length=64, pattern=r"^[A-Za-z0-9_.-]+$")]
+    client: ClientId
 
 
 class Release(Acquire, tag="release"):

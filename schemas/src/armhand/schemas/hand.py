@@ -8,7 +8,7 @@ import msgspec
 from msgspec import Meta
 
 from armhand.schemas import checks
-from armhand.schemas.arm import Acquire, Release, StartAt, TimeoutS
+from armhand.schemas.arm import Acquire, LeaseClient, Release, StartAt, TimeoutS
 from armhand.schemas.common import Command, HandJoints, Message, Mode, Reply
 
 DurationMs = Annotated[int, Meta(ge=0, le=65535, description="move duration, ms (SSC-32 T, up to 65535)")]
@@ -33,6 +33,7 @@ class Move(Command, tag="move"):
     clamp: bool = False
     mode: Mode | None = None
     start_at: StartAt | None = None
+    client: LeaseClient | None = None
 
     def __post_init__(self) -> None:
         # NaN and nil both mean "leave that joint"; only infinities are wrong here.
@@ -42,6 +43,7 @@ class Move(Command, tag="move"):
 class MovePulses(Command, tag="move_pulses"):
     pw: Annotated[dict[Channel, Pulse], Meta(min_length=1, max_length=32)]
     ms: DurationMs = 1000
+    client: LeaseClient | None = None
 
 
 class HandStop(Command, tag="stop"):

@@ -33,7 +33,7 @@ class ArmClient(DeviceClient):
 
     async def _move(self, op: str, mode: str | None, **fields: Any) -> dict[str, Any]:
         timeout = _WAIT_MODE_TIMEOUT_S if mode == "wait" else None
-        return await self.command(op, timeout=timeout, mode=mode, **fields)
+        return await self.command(op, timeout=timeout, mode=mode, client=self._c.lease_client, **fields)
 
     # operation right, servo, stop, alarm (CNTL, SERVO, STOP, RSTALRM)
     async def cntl(self, on: bool = True) -> dict[str, Any]:

@@ -32,6 +32,9 @@ class Connection:
         self.node = node
         self.keys = node.keys
         self.timeout = timeout
+        # Set while this connection holds a motion lease (client/lease.py): moves then carry
+        # it as `client`, which is how the servers tell the holder's moves from others'.
+        self.lease_client: str | None = None
 
     async def call(self, key: str, body: dict[str, Any], timeout: float | None = None) -> dict[str, Any]:
         cleaned = {k: plain(v) for k, v in body.items() if v is not None}

@@ -15,10 +15,12 @@ class HandClient(DeviceClient):
 
     async def move(self, q: Any, ms: int | None = None, clamp: bool = False, mode: str | None = None) -> dict[str, Any]:
         """MOVEHAND: one group move of every joint given; refused out_of_range unless clamp."""
-        return await self.command("move", q=_nan_to_none(q), ms=ms, clamp=clamp or None, mode=mode)
+        return await self.command("move", q=_nan_to_none(q), ms=ms, clamp=clamp or None, mode=mode,
+                                  client=self._c.lease_client)
 
     async def move_pulses(self, pw: dict[int | str, int], ms: int = 1000) -> dict[str, Any]:
-        return await self.command("move_pulses", pw={str(k): int(v) for k, v in pw.items()}, ms=ms)
+        return await self.command("move_pulses", pw={str(k): int(v) for k, v in pw.items()}, ms=ms,
+                                  client=self._c.lease_client)
 
     async def stop(self) -> dict[str, Any]:
         return await self.command("stop")

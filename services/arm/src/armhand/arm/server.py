@@ -26,6 +26,7 @@ from armhand.arm.arm_requests import ArmRequests
 from armhand.arm.arm_targets import VariableMirror
 from armhand.kinematics import RV2A, default_rv2a, warmup
 from armhand.runtime import Node, Refused
+from armhand.runtime.motion_lease import MotionLease
 from armhand.runtime.serial_link import LineFraming, SerialLink
 from armhand.schemas import arm as msg
 from armhand.schemas import ops_of
@@ -57,6 +58,7 @@ class ArmServer:
         self.motions = ArmMotions(self.requests, self.model, self.tracker, self.mirror, self.robot)
         self._state_pub = node.publisher(node.keys.arm_state)
         self._event_pub = node.publisher(node.keys.arm_event, reliable=True)
+        self.lease = MotionLease(node, "arm", self._lease_lost, emit=self.emit)
         c = self.commands
         self._handlers = {
             msg.Cntl: c.cntl, msg.Servo: c.servo, msg.Stop: c.stop, msg.Reset: c.reset,
@@ -64,7 +66,7 @@ class ArmServer:
             msg.SpdCmd: c.spd, msg.Ovrd: c.ovrd, msg.Jovrd: c.jovrd, msg.Accel: c.accel,
             msg.GetState: c.get_state, msg.WaitStop: c.wait_stop, msg.GetPosition: c.get_position,
             msg.GetFlag: c.get_flag, msg.GetJoints: c.get_joints,
-            msg.Acquire: self._lease, msg.Release: self._lease,
+            msg.Acquire: self._acquire, msg.Release: self._release,
             **{kind: self.motions.move for kind in msg.MOTION_COMMANDS},
         }  # fmt: skip
 
@@ -74,6 +76,7 @@ class ArmServer:
         # Load (or compile) the kinematics kernels now, off the loop: the first move must not
         # be the slow one.
         await asyncio.to_thread(warmup)
+        self.lease.start()
         self.node.serve(self.node.keys.arm_cmd, self.handle, msg.ArmCommand, ops=ops_of(*msg.ARM_COMMANDS))
         tasks = [asyncio.create_task(self.line.run()), asyncio.create_task(self.poller.run())]
         try:
@@ -118,6 +121,8 @@ class ArmServer:
         try:
             if handler is None:
                 raise Refused("bad_request", f"op {op!r} is not served by the arm")
+            if kind in msg.MOTION_COMMANDS:  # before anything reaches the line
+                self.lease.check(command.client, op)
             result = await handler(command)
         except ControllerRefused as refusal:
             self.emit("error", refusal.message, level="error", op=op, data={"code": refusal.code, "no": refusal.no})
@@ -131,5 +136,15 @@ class ArmServer:
             self.publish_state()
         return result
 
-    async def _lease(self, command: msg.Acquire) -> dict:
-        raise Refused("bad_request", "exclusive motion control (acquire/release) is not built yet (issue 8)")
+    # -- motion lease (issue 8 item 4; the logic is in runtime.motion_lease) -------------------
+
+    async def _acquire(self, command: msg.Acquire) -> dict:
+        return await self.lease.acquire(command.client)
+
+    async def _release(self, command: msg.Release) -> dict:
+        return await self.lease.release(command.client)
+
+    async def _lease_lost(self, _client: str, _why: str) -> None:
+        # The holder is gone: the same stop an operator would send (STOP to the controller).
+        await self.commands.stop(msg.Stop())
+        self.publish_state()

@@ -19,6 +19,7 @@ from armhand.hand.calibration import HandCalibration
 from armhand.hand.protocol import GroupMove, QueryMoving, QueryPulses, QueryVersion, ReplyParser, StopServo, encode
 from armhand.runtime import Node, Refused
 from armhand.runtime.device_link import DeviceLink, NotConnected
+from armhand.runtime.motion_lease import MotionLease
 from armhand.runtime.sync_start import check_start_at, sleep_until_send
 from armhand.runtime.serial_link import LineFraming, SerialLink, SerialTimeout
 from armhand.schemas import hand as msg
@@ -49,10 +50,12 @@ class HandServer:
         self._last_move_sent = 0.0
         self._state_pub = node.publisher(node.keys.hand_state)
         self._event_pub = node.publisher(node.keys.hand_event, reliable=True)
+        self.lease = MotionLease(node, "hand", self._lease_lost, emit=self.emit)
 
     # -- lifecycle ----------------------------------------------------------------------
 
     async def run(self, stop: asyncio.Event) -> None:
+        self.lease.start()
         self.node.serve(self.node.keys.hand_cmd, self.handle, msg.HandCommand, ops=ops_of(*msg.HAND_COMMANDS))
         tasks = [asyncio.create_task(self.link.run()), asyncio.create_task(self._poll_forever())]
         try:
@@ -170,10 +173,16 @@ class HandServer:
     # -- commands -----------------------------------------------------------------------
 
     async def handle(self, command: Any) -> Any:
+        if isinstance(command, msg.Move | msg.MovePulses):  # before anything reaches the line
+            self.lease.check(command.client, type(command).__struct_config__.tag)
         if isinstance(command, msg.Move):
             return await self.move(command)
         if isinstance(command, msg.MovePulses):
             return await self.move_pulses(command)
+        if isinstance(command, msg.Release):  # before Acquire: Release is its subclass
+            return await self.lease.release(command.client)
+        if isinstance(command, msg.Acquire):
+            return await self.lease.acquire(command.client)
         if isinstance(command, msg.HandStop):
             return await self.stop()
         if isinstance(command, msg.HandWaitStop):
@@ -184,6 +193,10 @@ class HandServer:
         if isinstance(command, msg.HandLimits):
             return msg.HandLimitsReply(lo=self.cal.usable_lo.tolist(), hi=self.cal.usable_hi.tolist())
         raise Refused("bad_request", f"op {type(command).__struct_config__.tag!r} is not served by the hand yet")
+
+    async def _lease_lost(self, _client: str, _why: str) -> None:
+        await self.stop()  # the holder is gone: STOP every channel, as the stop op does
+        self.publish_state()
 
     def _require_link(self) -> None:
         if not self.link.connected:
