@@ -39,17 +39,30 @@ class Child:
 
 
 class Supervisor:
-    def __init__(self, prefix: str, endpoint: str | None = None, log_level: str = "warning", workdir: Path | None = None) -> None:
+    """`network_flags`, when given, are the Zenoh flags of a lab deployment (e.g.
+    `--zenoh-config deploy/hosts/arm-pc/routed.json5`): the children join that network and
+    no local router is started; `join(config)` opens the supervisor's own session there."""
+
+    def __init__(self, prefix: str, endpoint: str | None = None, log_level: str = "warning", workdir: Path | None = None,
+                 network_flags: list[str] | None = None) -> None:
         self.prefix = prefix
         self.endpoint = endpoint or f"tcp/127.0.0.1:{free_port()}"
         self.log_level = log_level
         self.workdir = workdir or Path(tempfile.mkdtemp(prefix="armhand-cell-"))
+        self.network_flags = network_flags
         self.children: list[Child] = []
         self.router: Node | None = None
 
     @property
     def client_flags(self) -> list[str]:
+        if self.network_flags is not None:
+            return ["--prefix", self.prefix, *self.network_flags]
         return ["--prefix", self.prefix, "--connect", self.endpoint, "--no-multicast-scouting", "--zenoh-mode", "client"]
+
+    async def join(self, config) -> Node:
+        """Use an existing network (a lab router) instead of a local router."""
+        self.router = await Node.open(config, KeySpace(self.prefix), "supervisor")
+        return self.router
 
     async def start_router(self) -> Node:
         config = build_config(listen=[self.endpoint], multicast_scouting=False, mode="router")

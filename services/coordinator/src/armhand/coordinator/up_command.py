@@ -8,7 +8,7 @@ import signal
 import sys
 
 from armhand.coordinator.supervisor import Supervisor, start_simulated_cell
-from armhand.runtime.zenoh_config import settings_from_args
+from armhand.runtime.zenoh_config import config_from_args, settings_from_args
 
 HELP = "start the services of a config (one machine: all of them; --sim: on simulators)"
 DESCRIPTION = """Start a cell's services on this machine and keep them until Ctrl-C / SIGTERM.
@@ -17,6 +17,8 @@ DESCRIPTION = """Start a cell's services on this machine and keep them until Ctr
                                    coord services, joined by a Zenoh router on loopback
   armhand up --config lab.toml     the services listed in [up] services (e.g. ["arm", "kin"]),
                                    with their ports from the [arm] / [hand] tables
+  armhand up --config deploy/hosts/arm-pc/services.toml --zenoh-config deploy/hosts/arm-pc/routed.json5
+                                   the same, joining the lab's router instead of starting one
 
 Other programs join the cell with `--connect <the printed endpoint>` (e.g. `armhand state
 --connect tcp/127.0.0.1:7447`)."""
@@ -35,10 +37,29 @@ async def _serve_config(supervisor: Supervisor, args: argparse.Namespace) -> Non
     unknown = [s for s in services if s not in SERVICES]
     if unknown:
         raise SystemExit(f"armhand up: unknown service {', '.join(unknown)} in [up] services; choose from {', '.join(SERVICES)}")
-    await supervisor.start_router()
+    if supervisor.network_flags is not None:
+        await supervisor.join(config_from_args(args))
+    else:
+        await supervisor.start_router()
     extra = ["--config", str(args.config)]
     await asyncio.gather(*(supervisor.spawn(s, "serve", s, *extra) for s in services))
     await supervisor.wait_alive(services)
+
+
+def _lab_network_flags(args: argparse.Namespace) -> list[str] | None:
+    """With --connect or --zenoh-config the services join that (lab) network; otherwise
+    the supervisor runs a local router that they join."""
+    if not (args.connect or args.zenoh_config):
+        return None
+    flags = [f for endpoint in args.connect for f in ("--connect", endpoint)]
+    flags += [f for endpoint in args.listen for f in ("--listen", endpoint)]
+    if args.zenoh_config:
+        flags += ["--zenoh-config", str(args.zenoh_config)]
+    if args.no_multicast_scouting:
+        flags.append("--no-multicast-scouting")
+    if args.zenoh_mode:
+        flags += ["--zenoh-mode", args.zenoh_mode]
+    return flags
 
 
 def run(args: argparse.Namespace) -> int:
@@ -49,7 +70,8 @@ def run(args: argparse.Namespace) -> int:
 
 
 async def _up(args: argparse.Namespace) -> int:
-    supervisor = Supervisor(args.prefix, args.endpoint, log_level=args.log_level if args.log_level != "info" else "warning")
+    supervisor = Supervisor(args.prefix, args.endpoint, log_level=args.log_level if args.log_level != "info" else "warning",
+                            network_flags=None if args.sim else _lab_network_flags(args))
     stop = asyncio.Event()
     loop = asyncio.get_running_loop()
     for signum in (signal.SIGINT, signal.SIGTERM):
@@ -59,7 +81,8 @@ async def _up(args: argparse.Namespace) -> int:
             await start_simulated_cell(supervisor, with_vision=True)
         else:
             await _serve_config(supervisor, args)
-        print(f"cell up under prefix {args.prefix!r}; router at {supervisor.endpoint}")
+        where = f"router at {supervisor.endpoint}" if supervisor.network_flags is None else "on the lab network " + " ".join(supervisor.network_flags)
+        print(f"cell up under prefix {args.prefix!r}; {where}")
         for child in supervisor.children:
             print(f"  {child.name:<10} pid {child.process.pid}")
         print(f"join with: armhand state --connect {supervisor.endpoint} --no-multicast-scouting   (Ctrl-C stops the cell)", flush=True)
