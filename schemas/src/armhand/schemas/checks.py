@@ -71,9 +71,12 @@ def pose(name: str, value: Any) -> None:
         homogeneous(name, value)
 
 
-def homogeneous(name: str, m: Sequence[Sequence[float]], tol: float = 1e-6) -> None:
-    """A 4x4 whose bottom row is [0,0,0,1] and whose rotation is orthonormal, det +1."""
-    if any(abs(a - b) > tol for a, b in zip(m[3], (0.0, 0.0, 0.0, 1.0))):
+def homogeneous(name: str, m: Sequence[Sequence[float]]) -> None:
+    """A 4x4 whose bottom row is exactly [0,0,0,1] and whose rotation is orthonormal, det +1.
+
+    Exact, as the kinematics library (transforms.as_transform) requires: a tolerance here
+    let 1.0000000001 through to a ValueError in the service (an `internal` refusal)."""
+    if any(a != b for a, b in zip(m[3], (0.0, 0.0, 0.0, 1.0))):
         raise ValueError(f"{name} bottom row is {list(m[3])}; a homogeneous transform needs [0, 0, 0, 1]")
     r = [row[:3] for row in m[:3]]
     for i in range(3):

@@ -45,7 +45,8 @@ def parse_request(line: str) -> Request:
     if len(line) + 1 > MAX_LINE_BYTES:
         raise MelfaSyntaxError(f"line of {len(line) + 1} bytes exceeds {MAX_LINE_BYTES}")
     parts = line.split(";", 2)
-    if len(parts) != 3 or not parts[0].isdigit() or not parts[1].isdigit():
+    # isdigit alone accepts '²' (latin-1 0xB2), which int() then refuses with a bare ValueError.
+    if len(parts) != 3 or not _is_decimal(parts[0]) or not _is_decimal(parts[1]):
         raise MelfaSyntaxError(f"not '<robot>;<slot>;<command>': {line!r}")
     robot, slot, command = int(parts[0]), int(parts[1]), parts[2]
     if robot != 1:
@@ -94,6 +95,11 @@ _LITERAL_RE = re.compile(r"\(([^()]*)\)(?:\(([^()]*)\))?")
 _AROUND_PUNCTUATION_RE = re.compile(r"\s*([*,()])\s*")
 
 
+def _is_decimal(text: str) -> bool:
+    """Plain ASCII digits only (str.isdigit also takes superscripts, which int() refuses)."""
+    return text.isascii() and text.isdigit()
+
+
 def _number(text: str) -> float:
     text = text.strip()
     if not _NUMBER_RE.fullmatch(text):
@@ -114,7 +120,7 @@ def _literal(numbers_text: str, flags_text: str | None) -> Literal:
     if flags_text is None:
         return Literal(values, None, None)
     flags = flags_text.split(",")
-    if len(flags) != 2 or not all(f.strip().isdigit() for f in flags):
+    if len(flags) != 2 or not all(_is_decimal(f.strip()) for f in flags):
         raise MelfaSyntaxError(f"flags must be (FL1,FL2) integers: ({flags_text})")
     flag1, flag2 = int(flags[0]), int(flags[1])
     if not 0 <= flag1 <= 7:
