@@ -254,3 +254,23 @@ def test_hand_bench_measures_something_plausible():
     reply = by_name["move: request -> reply (p50)"]
     assert reply["value"] >= reply["reference"]  # a reply needs the move's wire time at least
     assert "HandState rate" in format_rows(rows)
+
+
+def test_stop_cancels_a_move_queued_with_wait(tmp_path, zenoh_endpoint):
+    async def body():
+        async with hand_cell(tmp_path, zenoh_endpoint) as cell:
+            q = np.full((4, 5), NAN)
+            q[1, 1] = 80.0
+            await cell.client.hand.move(q, ms=1500)
+            q2 = q.copy()
+            q2[1, 1] = 10.0
+            queued = asyncio.create_task(cell.client.hand.move(q2, ms=100, mode="wait"))
+            await asyncio.sleep(0.3)
+            await cell.client.hand.stop()
+            with pytest.raises(Refused) as error:
+                await queued
+            assert error.value.code == "busy" and "cancelled" in error.value.message
+            await asyncio.sleep(0.2)
+            assert len(cell.move_lines()) == 1  # the queued move never reached the controller
+
+    run(body())

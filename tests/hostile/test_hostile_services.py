@@ -204,6 +204,10 @@ def test_hand_hostile_commands_get_one_reply_and_refusals_move_nothing(hand, pay
     refusal = check_one_reply(ask(session, HAND_KEYS.hand_cmd, payload), payload)
     if refusal is None:
         time.sleep(0.05)  # an accepted move's line lands before the next request is judged
+        # Stop: ends the move and cancels any move queued with mode 'wait', so a later
+        # example's refusal is never blamed for this one's move.
+        check_one_reply(ask(session, HAND_KEYS.hand_cmd, pack({"op": "stop"})), b"stop")
+        time.sleep(0.02)
     else:
         time.sleep(0.005)
         moves = cell.sim.received_lines.moves

@@ -16,7 +16,9 @@ from typing import Any
 import numpy as np
 
 from armhand.hand.calibration import HandCalibration
-from armhand.hand.protocol import GroupMove, QueryMoving, QueryPulses, QueryVersion, ReplyParser, StopServo, encode
+from armhand.hand.protocol import (
+    GroupMove, QueryMoving, QueryPulses, QueryVersion, RemoteProtocolError, ReplyParser, StopServo, encode,
+)
 from armhand.runtime import Node, Refused
 from armhand.runtime.device_link import DeviceLink, NotConnected
 from armhand.runtime.motion_lease import MotionLease
@@ -48,6 +50,7 @@ class HandServer:
         self._idle = asyncio.Event()
         self._idle.set()
         self._last_move_sent = 0.0
+        self._stop_generation = 0
         self._state_pub = node.publisher(node.keys.hand_state)
         self._event_pub = node.publisher(node.keys.hand_event, reliable=True)
         self.lease = MotionLease(node, "hand", self._lease_lost, emit=self.emit)
@@ -92,6 +95,7 @@ class HandServer:
         parser = ReplyParser()
         channels = self.channels if channels is None else channels
         request = (parser.send(QueryMoving()) if with_moving else b"") + parser.send(QueryPulses(channels))
+        link.discard_input()  # late bytes of an exchange that timed out are not this reply
         link.write(request)
         expected = len(channels) + (1 if with_moving else 0)
         answer = await link.read_exactly(expected, timeout=0.2 + 3 * self.framing.wire_time_s(len(request) + expected))
@@ -208,7 +212,10 @@ class HandServer:
         if not self.moving or mode == "now":
             return
         if mode == "wait":
+            generation = self._stop_generation
             await self._wait_idle(timeout_s)
+            if generation != self._stop_generation:
+                raise Refused("busy", "a stop cancelled this move while it waited for the running one (mode 'wait'); nothing was sent")
             return
         raise Refused("busy", "the hand is moving; send mode 'now' to pre-empt the move or 'wait' to queue after it")
 
@@ -250,6 +257,7 @@ class HandServer:
 
         async def write(link: SerialLink) -> bool:
             await sleep_until_send(start_at, self.framing.wire_time_s(len(move_line)))  # holding the line
+            link.discard_input()  # late bytes of an exchange that timed out are not this reply
             link.write(line)
             answer = await link.read_exactly(1, timeout=0.2 + 3 * self.framing.wire_time_s(len(line) + 1))
             return parser.feed(answer)[0].moving
@@ -260,6 +268,8 @@ class HandServer:
             raise Refused("not_ready", f"the SSC-32 is not connected ({error}); nothing was sent") from None
         except SerialTimeout:
             raise Refused("timeout", "the SSC-32 did not acknowledge the move (no answer to Q)") from None
+        except RemoteProtocolError as error:
+            raise Refused("device_error", f"the SSC-32 answered the move's Q with garbage ({error}); check the line") from None
         self._last_move_sent = asyncio.get_running_loop().time()
         self.targets.update({servo.channel: servo.pulse_us for servo in move.servos})
         self.moving = moving
@@ -274,16 +284,20 @@ class HandServer:
         line = b"".join(encode(StopServo(ch)) for ch in self.channels) + parser.send(QueryMoving())
 
         async def write(link: SerialLink) -> bool:
+            link.discard_input()
             link.write(line)
             answer = await link.read_exactly(1, timeout=0.2 + 3 * self.framing.wire_time_s(len(line) + 1))
             return parser.feed(answer)[0].moving
 
+        self._stop_generation += 1  # moves queued with mode 'wait' are cancelled by a stop
         try:
             still_moving = await self.link.exchange(write)
         except NotConnected as error:
             raise Refused("not_ready", f"the SSC-32 is not connected ({error})") from None
         except SerialTimeout:
             raise Refused("timeout", "the SSC-32 did not acknowledge the stop (no answer to Q)") from None
+        except RemoteProtocolError as error:
+            raise Refused("device_error", f"the SSC-32 answered the stop's Q with garbage ({error}); check the line") from None
         if still_moving:
             self.node.log.warning("stop_not_confirmed", detail="Q answered '+' after STOP on every channel")
         self._last_move_sent = asyncio.get_running_loop().time()
