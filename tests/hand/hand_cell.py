@@ -8,7 +8,7 @@ from collections.abc import AsyncIterator
 from dataclasses import dataclass
 from pathlib import Path
 
-from zenoh_helpers import connect_config, listen_config
+from zenoh_helpers import listen_config
 
 from armhand.client import Cell
 from armhand.hand.calibration_file import default_calibration

@@ -6,7 +6,6 @@ import argparse
 import asyncio
 import sys
 
-import msgspec
 
 from armhand.runtime import Refused, run_service, zenoh_config
 from armhand.schemas.common import Command

@@ -31,7 +31,7 @@ class Aborted(Exception):
 
 
 class Runner:
-    def __init__(self, node: Node, on_progress: Callable[[int, float], None]) -> None:
+    def __init__(self, node: Node, on_progress: Callable[[int], None]) -> None:
         self.node = node
         self.keys = node.keys
         self._on_progress = on_progress
@@ -49,7 +49,7 @@ class Runner:
 
     async def run(self, steps: list[PlannedStep]) -> None:
         for step in steps:
-            self._on_progress(step.index, 0.0)
+            self._on_progress(step.index)
             await self._execute(step)
 
     async def _execute(self, step: PlannedStep) -> None:

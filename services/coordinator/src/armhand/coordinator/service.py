@@ -193,7 +193,7 @@ class Coordinator:
                    level="error", data={"code": code, "reason": reason})
         self._publish()
 
-    def _progress(self, index: int, _fraction: float) -> None:
+    def _progress(self, index: int) -> None:
         remaining = sum(s.seconds for s in self._plan[index:])
         self.state = CoordState(state="running", sequence=self.state.sequence, step=index + 1, steps=len(self._plan),
                                 elapsed_s=time.monotonic() - self._started, remaining_s=remaining)
