@@ -49,6 +49,9 @@ class ArmState(Message, kw_only=True):
     tool: list[float] = msgspec.field(default_factory=lambda: [0.0] * 6)
     base: list[float] = msgspec.field(default_factory=lambda: [0.0] * 6)
     alarm: Alarm | None = None
+    # Extension (issue 9): what is wrong with the serial line now (no answer, unreadable
+    # answers, too slow, gone), None while it is healthy.
+    fault: str | None = None
 
 
 # -- commands -------------------------------------------------------------------------

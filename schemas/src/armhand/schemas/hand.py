@@ -25,6 +25,7 @@ class HandState(Message, kw_only=True):
     moving: bool = False
     q: list[list[float]] = msgspec.field(default_factory=_nan_grid)
     pw: dict[str, int] = msgspec.field(default_factory=dict)
+    fault: str | None = None  # extension (issue 9): the serial line's fault now, None when healthy
 
 
 class Move(Command, tag="move"):
@@ -83,6 +84,7 @@ class HandStateReply(Reply, kw_only=True):
     moving: bool
     q: list[list[float]]
     pw: dict[str, int]
+    fault: str | None = None
 
 
 class HandLimitsReply(Reply, kw_only=True):

@@ -31,6 +31,7 @@ from armhand.arm.protocol import (
 )
 from armhand.arm.protocol.wire_format import MAX_LINE_BYTES
 from armhand.runtime.device_link import ChangeHandler, DeviceLink, Handshake
+from armhand.runtime.line_health import FaultHandler
 from armhand.runtime.logs import EventLog
 from armhand.runtime.serial_link import LineFraming, SerialLink
 from armhand.runtime.sync_start import sleep_until_send
@@ -78,9 +79,10 @@ class ControllerLine:
     def __init__(self, port: str, framing: LineFraming, *, handshake: Handshake | None = None,
                  on_change: ChangeHandler | None = None, log: EventLog | None = None,
                  answer_margin_s: float = DEFAULT_ANSWER_MARGIN_S, move_gap_s: float = DEFAULT_MOVE_GAP_S,
-                 moving: Callable[[], bool] = lambda: False) -> None:
+                 moving: Callable[[], bool] = lambda: False, on_fault: FaultHandler | None = None) -> None:
         self.framing = framing
-        self.link = DeviceLink(port, framing, handshake=handshake, on_change=on_change, log=log)
+        self.link = DeviceLink(port, framing, handshake=handshake, on_change=on_change, log=log, on_fault=on_fault,
+                               answer_errors=(GarbledAnswer,))
         self.answer_margin_s = answer_margin_s
         self.move_gap_s = move_gap_s
         self.moving = moving

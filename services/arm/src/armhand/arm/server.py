@@ -26,6 +26,7 @@ from armhand.arm.arm_requests import ArmRequests
 from armhand.arm.arm_targets import VariableMirror
 from armhand.kinematics import RV2A, default_rv2a, warmup
 from armhand.runtime import Node, Refused
+from armhand.runtime.line_health import emit_line_fault
 from armhand.runtime.motion_lease import MotionLease
 from armhand.runtime.serial_link import LineFraming, SerialLink
 from armhand.schemas import arm as msg
@@ -50,7 +51,7 @@ class ArmServer:
         self.tracker = MotionTracker(self.emit)
         self.line = ControllerLine(port, self.framing, handshake=self._handshake, on_change=self._link_changed,
                                    log=node.log, answer_margin_s=answer_margin_s, move_gap_s=move_gap_s,
-                                   moving=lambda: self.tracker.moving)
+                                   moving=lambda: self.tracker.moving, on_fault=self._line_fault)
         self.poller = ArmPoller(self.line, self.model, self.tracker, emit=self.emit, publish=self.publish_state,
                                 log=node.log, state_hz=state_hz)
         self.requests = ArmRequests(self.line, self.model, self.tracker, self.mirror)
@@ -101,16 +102,30 @@ class ArmServer:
             self.emit("disconnected", reason, level="error")
         self.publish_state()
 
+    def _line_fault(self, kind: str | None, message: str | None) -> None:
+        emit_line_fault(self.emit, "CR1", kind, message)
+        self.publish_state()
+
     # -- state and events -----------------------------------------------------------------------
 
     def state(self) -> msg.ArmState:
-        return self.model.to_state(connected=self.line.connected, moving=self.tracker.moving)
+        return self.model.to_state(connected=self.line.connected, moving=self.tracker.moving,
+                                   fault=self.line.link.health.fault)
 
     def publish_state(self) -> None:
         self._state_pub.publish(self.state())
 
     def emit(self, kind: str, message: str, *, level: str = "info", op: str | None = None, data: dict | None = None) -> None:
-        self._event_pub.publish(Event(kind=kind, level=level, message=message, op=op, data=data or {}))  # type: ignore[arg-type]
+        event = Event(kind=kind, level=level, message=message, op=op, data=data or {})  # type: ignore[arg-type]
+        # Published on the next loop turn: a command's reply goes out first (the event is not
+        # what the client waits for), and the order of events is kept.
+        self._defer(self._event_pub.publish, event)
+
+    def _defer(self, publish, *args) -> None:
+        try:
+            asyncio.get_running_loop().call_soon(publish, *args)
+        except RuntimeError:  # no loop (tests calling in): publish now
+            publish(*args)
 
     # -- commands -------------------------------------------------------------------------------
 
@@ -133,7 +148,7 @@ class ArmServer:
         if kind not in _QUERIES:
             if kind not in msg.MOTION_COMMANDS:  # a move's acceptance comes from the tracker
                 self.emit("accepted", op, op=op, data=result if isinstance(result, dict) else {})
-            self.publish_state()
+            self._defer(self.publish_state)  # after the reply, like the events
         return result
 
     # -- motion lease (issue 8 item 4; the logic is in runtime.motion_lease) -------------------

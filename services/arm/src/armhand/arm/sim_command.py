@@ -17,7 +17,7 @@ import sys
 from armhand.arm.simulator.controller import INITIAL_Q
 from armhand.arm.simulator.cr1_simulator import CR1_FRAMING, CR1Simulator
 from armhand.runtime import logs
-from armhand.runtime.simulator_process import run_simulator
+from armhand.runtime.simulator_process import FAULTS_HELP, run_simulator
 
 __all__ = ["DESCRIPTION", "HELP", "add_arguments", "run"]
 
@@ -62,6 +62,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--speed-factor", type=_positive, default=1.0, metavar="X",
                         help="run the simulated clock X times faster than real time (moves only; "
                              "the line keeps its baud rate). Default 1: real time")
+    parser.add_argument("--faults", action="store_true", help=FAULTS_HELP)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -72,5 +73,5 @@ def run(args: argparse.Namespace) -> int:
     except ValueError as exc:
         print(f"armhand sim cr1: {exc}", file=sys.stderr)
         return 2
-    return run_simulator(simulator, "cr1")
+    return run_simulator(simulator, "cr1", fault_console=args.faults)
 

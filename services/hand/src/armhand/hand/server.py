@@ -21,6 +21,7 @@ from armhand.hand.protocol import (
 )
 from armhand.runtime import Node, Refused
 from armhand.runtime.device_link import DeviceLink, NotConnected
+from armhand.runtime.line_health import emit_line_fault
 from armhand.runtime.motion_lease import MotionLease
 from armhand.runtime.sync_start import check_start_at, sleep_until_send
 from armhand.runtime.serial_link import LineFraming, SerialLink, SerialTimeout
@@ -40,7 +41,8 @@ class HandServer:
         self.cal = calibration
         self.channels = tuple(sorted(calibration.channels))
         self.framing = LineFraming(baud)
-        self.link = DeviceLink(port, self.framing, handshake=self._handshake, on_change=self._link_changed, log=node.log)
+        self.link = DeviceLink(port, self.framing, handshake=self._handshake, on_change=self._link_changed, log=node.log,
+                               on_fault=self._line_fault, answer_errors=(RemoteProtocolError,))
         self.state_period = 1.0 / state_hz
         self.default_ms = default_ms
         self.pulses: dict[int, int] = {}
@@ -87,6 +89,10 @@ class HandServer:
         if not connected:
             self._set_moving(False)
             self.publish_state()
+
+    def _line_fault(self, kind: str | None, message: str | None) -> None:
+        emit_line_fault(self.emit, "SSC-32", kind, message)
+        self.publish_state()
 
     # -- polling ------------------------------------------------------------------------
 
@@ -166,6 +172,7 @@ class HandServer:
             moving=self.moving,
             q=self.joint_angles().tolist(),
             pw={str(ch): int(pw) for ch, pw in self.pulses.items()},
+            fault=self.link.health.fault,
         )
 
     def publish_state(self) -> None:
@@ -193,7 +200,8 @@ class HandServer:
             return await self.wait_stop(command.timeout_s)
         if isinstance(command, msg.HandGetState):
             state = self.state()
-            return msg.HandStateReply(connected=state.connected, moving=state.moving, q=state.q, pw=state.pw)
+            return msg.HandStateReply(connected=state.connected, moving=state.moving, q=state.q, pw=state.pw,
+                                      fault=state.fault)
         if isinstance(command, msg.HandLimits):
             return msg.HandLimitsReply(lo=self.cal.usable_lo.tolist(), hi=self.cal.usable_hi.tolist())
         raise Refused("bad_request", f"op {type(command).__struct_config__.tag!r} is not served by the hand yet")

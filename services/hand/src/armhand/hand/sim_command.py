@@ -16,7 +16,7 @@ import argparse
 import sys
 
 from armhand.runtime import logs
-from armhand.runtime.simulator_process import run_simulator
+from armhand.runtime.simulator_process import FAULTS_HELP, run_simulator
 
 from armhand.hand.calibration import CalibrationError
 from armhand.hand.calibration_file import load_calibration
@@ -46,6 +46,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--no-pace-input", action="store_true",
                         help="process received commands at once instead of at the baud rate "
                              "(replies stay paced); --log-level debug shows every line")
+    parser.add_argument("--faults", action="store_true", help=FAULTS_HELP)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -62,5 +63,5 @@ def run(args: argparse.Namespace) -> int:
                                own_speed_us_per_s=calibration.own_speed_us_per_s(),
                                initial_pulses=initial, version=args.version_string,
                                pace_input=not args.no_pace_input)
-    return run_simulator(simulator, "ssc32")
+    return run_simulator(simulator, "ssc32", fault_console=args.faults)
 

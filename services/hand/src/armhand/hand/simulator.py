@@ -22,6 +22,7 @@ import time
 from collections import deque
 from collections.abc import Mapping
 
+from armhand.runtime.line_faults import FaultSwitches
 from armhand.runtime.pty_link import PtyLink
 from armhand.runtime.serial_link import LineFraming
 
@@ -37,8 +38,9 @@ _HISTORY = 1000  # lines kept for inspection; bounded so a long run does not gro
 _log = logging.getLogger(__name__)
 
 
-class Ssc32Simulator:
-    """A simulated SSC-32 behind a pty at `baud` 8N1.
+class Ssc32Simulator(FaultSwitches):
+    """A simulated SSC-32 behind a pty at `baud` 8N1, with the line fault switches
+    (`inject` / `clear`, see armhand.runtime.line_faults).
 
     `own_speed_us_per_s`: channel -> the servo's own speed as a pulse rate, used for
     moves with neither S nor T; default: the TALOS wiring and servos from the packaged

@@ -13,12 +13,20 @@ import contextlib
 from collections.abc import AsyncIterator, Awaitable, Callable
 from typing import TypeVar
 
+from armhand.runtime.line_health import FaultHandler, LineHealth
 from armhand.runtime.logs import EventLog
 from armhand.runtime.serial_link import LineFraming, SerialClosed, SerialLink, SerialTimeout
 
 T = TypeVar("T")
 Handshake = Callable[[SerialLink], Awaitable[None]]
 ChangeHandler = Callable[[bool, str], None]
+
+
+# After a timeout or an unreadable answer, the line counts as quiet once nothing arrived
+# for this long (at least, or this many character times); never waited for longer than the limit.
+_RESYNC_QUIET_MIN_S = 0.05
+_RESYNC_QUIET_CHARS = 10
+_RESYNC_LIMIT_S = 1.0
 
 
 class NotConnected(Exception):
@@ -69,7 +77,9 @@ class LineArbiter:
 
 class DeviceLink:
     """Opens `url`, runs `handshake` (which must raise if the device does not answer), and
-    keeps the line up. `on_change(connected, reason)` runs on every transition."""
+    keeps the line up. `on_change(connected, reason)` runs on every transition;
+    `on_fault(kind, message)` when the line's health changes (see LineHealth), where an
+    exception of `answer_errors` out of an exchange means an unreadable answer."""
 
     def __init__(
         self,
@@ -81,6 +91,8 @@ class DeviceLink:
         log: EventLog | None = None,
         max_timeouts: int = 3,
         backoff_s: tuple[float, float] = (0.2, 2.0),
+        on_fault: FaultHandler | None = None,
+        answer_errors: tuple[type[Exception], ...] = (),
     ) -> None:
         self.url = url
         self.framing = framing
@@ -94,6 +106,8 @@ class DeviceLink:
         self._lost = asyncio.Event()
         self._timeouts = 0
         self.reason = "not opened yet"
+        self.health = LineHealth(framing, on_fault)
+        self._answer_errors = answer_errors
 
     @property
     def connected(self) -> bool:
@@ -106,6 +120,7 @@ class DeviceLink:
             while True:
                 try:
                     link = await SerialLink.open(self.url, self.framing)
+                    link.on_round_trip = self.health.answered
                     try:
                         if self._handshake:
                             await self._handshake(link)
@@ -114,6 +129,7 @@ class DeviceLink:
                         raise
                 except (SerialClosed, SerialTimeout, OSError, ValueError) as error:
                     self._set_reason(f"{error}")
+                    self.health.failed("disconnected", f"{self.url}: {error}")
                     await asyncio.sleep(delay)
                     delay = min(delay * 2, self._backoff[1])
                     continue
@@ -157,14 +173,26 @@ class DeviceLink:
             except SerialClosed as error:
                 self.lose(f"line closed: {error}")
                 raise NotConnected(self.reason) from None
-            except SerialTimeout:
-                link.discard_input()
+            except SerialTimeout as error:
                 self._timeouts += 1
+                self.health.failed("timeout", f"{self.url}: the device did not answer in time ({error})")
                 if self._timeouts >= self._max_timeouts:
                     self.lose(f"{self.url}: no answer {self._timeouts} times in a row")
+                await self._resynchronise(link)
+                raise
+            except self._answer_errors as error:
+                self.health.failed("garbled", f"{self.url}: unreadable answer ({error})")
+                await self._resynchronise(link)
                 raise
             self._timeouts = 0
             return result
+
+    async def _resynchronise(self, link: SerialLink) -> None:
+        """With the line still held: let the rest of a late or garbled answer arrive and go,
+        so the next exchange reads its own answer."""
+        quiet = max(_RESYNC_QUIET_MIN_S, _RESYNC_QUIET_CHARS * self.framing.char_time_s)
+        with contextlib.suppress(SerialClosed):
+            await link.discard_until_quiet(quiet, _RESYNC_LIMIT_S)
 
     def lose(self, reason: str) -> None:
         """Declare the line lost (e.g. the device answers garbage); `run` reopens it."""
@@ -179,5 +207,7 @@ class DeviceLink:
 
     def _changed(self, connected: bool, reason: str) -> None:
         (self._log.info if connected else self._log.warning)("connected" if connected else "disconnected", reason=reason)
+        if not connected:
+            self.health.failed("disconnected", reason)
         if self._on_change:
             self._on_change(connected, reason)

@@ -24,6 +24,7 @@ import tty
 from collections.abc import Callable
 from pathlib import Path
 
+from armhand.runtime.line_faults import LineFaults
 from armhand.runtime.serial_link import LineFraming
 
 __all__ = ["LinkPathInUse", "PtyLink"]
@@ -106,6 +107,7 @@ class PtyLink:
         self._output_timer: asyncio.TimerHandle | None = None
         self._input_timer: asyncio.TimerHandle | None = None
         self.dropped_output_bytes = 0  # bytes lost because nobody read the slave (overrun)
+        self.faults = LineFaults()  # fault switches (issue 9): every answer passes through them
 
     @property
     def path(self) -> str:
@@ -163,8 +165,15 @@ class PtyLink:
         """Queue `data`; it leaves at the configured baud rate."""
         if self._master is None or not data:
             return
+        data = self.faults.outgoing(data)
+        if not data:
+            return
         self._output.queue(data, self._loop.time())
         self._schedule_output()
+
+    def set_output_slowdown(self, factor: float) -> None:
+        """Output `factor` times slower than the framing says (the 'slow' fault)."""
+        self._output.char_time_s = self.framing.char_time_s * factor
 
     @property
     def output_pending(self) -> int:

@@ -15,6 +15,7 @@ import logging
 import os
 import stat
 import termios
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -159,6 +160,11 @@ class SerialLink:
         self._protocol = protocol
         self.url = url
         self.framing = framing
+        # Called with (seconds, characters) for each write -> completed read: the line's
+        # health watch compares that with the wire time (a device answering too slowly).
+        self.on_round_trip: Callable[[float, int], None] | None = None
+        self._trip_started: float | None = None
+        self._trip_chars = 0
 
     @classmethod
     async def open(cls, url: str, framing: LineFraming | None = None, *,
@@ -215,6 +221,10 @@ class SerialLink:
     def write(self, data: bytes) -> None:
         """Queue `data` for sending; returns at once (see `drain`)."""
         self._check_open()
+        if self._trip_started is None:
+            self._trip_started = asyncio.get_running_loop().time()
+            self._trip_chars = 0
+        self._trip_chars += len(data)
         self._transport.write(bytes(data))
 
     async def drain(self) -> None:
@@ -253,12 +263,34 @@ class SerialLink:
 
         return await self._read(take, timeout, f"{n} bytes")
 
+    def _round_trip_done(self, now: float, received: int) -> None:
+        started, self._trip_started = self._trip_started, None
+        if started is not None and self.on_round_trip is not None:
+            self.on_round_trip(now - started, self._trip_chars + received)
+
     def discard_input(self) -> bytes:
         """Take every buffered received byte (possibly none) without waiting; used to
         resynchronise after a timeout or a protocol error."""
+        self._trip_started = None  # a round trip that timed out measures nothing
         data = bytes(self._protocol.buffer)
         self._protocol.buffer.clear()
         return data
+
+    async def discard_until_quiet(self, quiet_s: float, limit_s: float) -> bytes:
+        """Discard input until none has arrived for `quiet_s` (at most `limit_s` in all):
+        after a timeout the rest of a late answer may still be on its way, and must not be
+        read as the answer to the next request."""
+        loop = asyncio.get_running_loop()
+        deadline = loop.time() + limit_s
+        discarded = bytearray(self.discard_input())
+        while self.is_open and loop.time() < deadline:
+            try:
+                async with asyncio.timeout(min(quiet_s, max(0.0, deadline - loop.time()))):
+                    await self._protocol.wait_for_data()
+            except TimeoutError:
+                break
+            discarded += self.discard_input()
+        return bytes(discarded)
 
     async def _read(self, take, timeout: float | None, what: str) -> bytes:
         loop = asyncio.get_running_loop()
@@ -266,6 +298,7 @@ class SerialLink:
         while True:
             data = take()
             if data is not None:
+                self._round_trip_done(loop.time(), len(data))
                 return data
             # Data that arrived before the link closed is still served above.
             self._check_open()

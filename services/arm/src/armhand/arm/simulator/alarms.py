@@ -23,6 +23,7 @@ ARGUMENT_OUT_OF_RANGE = 3110  # SPD/OVRD/JOVRD/ACCEL outside their ranges
 UNDEFINED_VARIABLE = 3320  # a variable used before it was assigned
 
 # -- alarms: pending until RSTALRM --------------------------------------------------------
+COLLISION_DETECTED = 1010  # raised from outside the command stream (the fault switch)
 JOINT_LIMIT_BASE = 2600  # 2601..2606: joint Jn would leave its limits (target or path)
 POSITION_OUT_OF_RANGE = 4220  # no posture (or not the requested FL1) reaches the target
 PATH_OUT_OF_RANGE = 4230  # an MVS line or an arc leaves the workspace or changes posture
@@ -43,6 +44,7 @@ MESSAGES: dict[int, str] = {
     PATH_OUT_OF_RANGE: "Path leaves the operating range",
     POSTURE_MISMATCH: "Structure flag of the target differs from the current one",
     ARC_UNDEFINED: "Arc cannot be calculated from the given points",
+    COLLISION_DETECTED: "Collision detected",
 }
 for _joint in range(1, 7):
     MESSAGES[JOINT_LIMIT_BASE + _joint] = f"J{_joint} joint is out of its operating range"

@@ -194,6 +194,12 @@ class CR1Controller:
     def _refused(self, no: int) -> str:
         return ("Qer" if self.alarm is not None else "QeR") + f"{no:04d}"
 
+    def raise_alarm(self, no: int, now: float) -> None:
+        """An alarm from outside the command stream (collision, servo fault): a running
+        move stops where it is; the alarm stays pending until RSTALRM."""
+        self.update(now)
+        self._raise_alarm(no, now)
+
     def _raise_alarm(self, no: int, now: float) -> None:
         self.alarm = no
         if self._motion is not None:

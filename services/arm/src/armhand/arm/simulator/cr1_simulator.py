@@ -25,7 +25,9 @@ from armhand.arm.simulator.controller import (
     ControllerSnapshot,
     CR1Controller,
 )
+from armhand.arm.simulator import alarms
 from armhand.kinematics import RV2A, warmup
+from armhand.runtime.line_faults import LINE_FAULTS, FaultSwitches
 from armhand.runtime.pty_link import PtyLink
 from armhand.runtime.serial_link import LineFraming
 
@@ -37,11 +39,15 @@ _MAX_PENDING_BYTES = 1024  # far beyond a 255-byte line: noise, dropped
 _log = logging.getLogger(__name__)
 
 
-class CR1Simulator:
+class CR1Simulator(FaultSwitches):
     """A simulated CR1 behind a pty.
 
     `speed_factor` > 1 runs the simulated clock (and so every move) that much faster than
     real time, for quick demos; the link stays paced at its real baud rate. Default 1.
+
+    Fault switches (`inject` / `clear`, see armhand.runtime.line_faults): the line faults,
+    plus `alarm` (value: its number, default 1010 collision detected), which stops a
+    running move and stays pending until RSTALRM, as on the real controller.
     """
 
     def __init__(self, *, baud: int = 9600, framing: str = CR1_FRAMING,
@@ -83,6 +89,25 @@ class CR1Simulator:
 
     def snapshot(self) -> ControllerSnapshot:
         return self.controller.snapshot(self.now())
+
+    @property
+    def pty(self) -> PtyLink:
+        """The pseudo-terminal (benchmarks and fault tests watch its raw input)."""
+        return self._link
+
+    # -- faults ---------------------------------------------------------------------------
+
+    def fault_kinds(self) -> tuple[str, ...]:
+        return (*LINE_FAULTS, "alarm")
+
+    async def inject(self, fault: str, value: float | None = None) -> None:
+        if fault == "alarm":
+            self.controller.raise_alarm(alarms.COLLISION_DETECTED if value is None else int(value), self.now())
+            return
+        await super().inject(fault, value)
+
+    async def _clear_device_fault(self, kind: str) -> None:
+        pass  # an alarm stays pending until the driver resets it (RSTALRM), as on the real CR1
 
     # -- lifecycle ------------------------------------------------------------------------
 

@@ -1,0 +1,88 @@
+"""The arm server meeting every fault the CR1 simulator can raise (issue 9 item 1): each
+is seen in the state within 1.5 s and says what happened, the request pending when it
+struck gets exactly one reply (timeout, not_ready or device_error), and the server
+recovers by itself once the fault clears. One cell for all faults, in turn."""
+
+from __future__ import annotations
+
+import asyncio
+
+from fault_probe import DETECTION_BUDGET_S, StateWatch, ask_counting, faulty, healthy
+from sibling_modules import sibling_module
+
+arm_cell = sibling_module("arm", "arm_cell").arm_cell
+
+# fault -> (slowdown value, words the state's fault must contain, codes the pending request may get)
+LINE_FAULTS = {
+    "mute": (None, "did not answer", {"timeout", "not_ready"}),
+    "garbage": (None, "unreadable", {"device_error", "not_ready"}),
+    "truncate": (None, "did not answer", {"timeout", "not_ready"}),
+    "slow": (10.0, "", {"timeout", "ok"}),  # JPOSF's 95 characters at a tenth of 9600 baud outlast its timeout
+    "drop": (None, "", {"not_ready", "timeout"}),
+}
+
+
+def test_every_line_fault_is_detected_answered_and_recovered(tmp_path, zenoh_endpoint):
+    async def body():
+        async with arm_cell(tmp_path, zenoh_endpoint) as cell:
+            loop = asyncio.get_running_loop()
+            watch = StateWatch(loop)
+            cell.arm.subscribe(watch)
+            await watch.first(loop.time(), healthy)
+            node, key = cell.client.node, cell.client.node.keys.arm_cmd
+            report = {}
+            for fault, (value, words, codes) in LINE_FAULTS.items():
+                injected = loop.time()
+                await cell.sim.inject(fault, value)
+                pending = asyncio.create_task(ask_counting(node, key, {"op": "get_joints"}))
+                detected = await watch.first(injected, faulty)
+                state = next(s for at, s in watch.states if at >= injected and faulty(s))
+                replies = await pending
+                assert replies.count == 1, f"{fault}: {replies.codes}"
+                assert set(replies.codes) <= codes, f"{fault}: pending get_joints got {replies.refusals or replies.oks}"
+                if fault == "drop":
+                    assert state["connected"] is False, state
+                else:
+                    assert words in (state["fault"] or ""), f"{fault}: the state says {state['fault']!r}"
+                cleared = loop.time()
+                await cell.sim.clear(fault)
+                recovered = await watch.first(cleared, healthy, timeout=15.0)
+                assert len(await cell.arm.get_joints()) == 6, f"{fault}: no joints after recovery"
+                report[fault] = (detected, recovered)
+            slow = {f: round(d, 2) for f, (d, _) in report.items() if d > DETECTION_BUDGET_S}
+            assert not slow, f"detected later than {DETECTION_BUDGET_S} s: {slow} (all: {report})"
+            print("arm faults (detected s, recovered s):", {f: (round(d, 2), round(r, 2)) for f, (d, r) in report.items()})
+
+    asyncio.run(asyncio.wait_for(body(), 180))
+
+
+def test_an_alarm_mid_move_stops_it_shows_in_the_state_and_reset_recovers(tmp_path, zenoh_endpoint):
+    async def body():
+        async with arm_cell(tmp_path, zenoh_endpoint) as cell:
+            loop = asyncio.get_running_loop()
+            watch = StateWatch(loop)
+            cell.arm.subscribe(watch)
+            await cell.ready(jovrd=10)
+            await cell.arm.mvj([40.0, 30.0, 100.0, 0.0, 45.0, 0.0])  # 40 deg of J1 at 10 %: seconds
+            await watch.first(loop.time(), lambda s: s.get("moving"))
+            pending = asyncio.create_task(ask_counting(cell.client.node, cell.client.node.keys.arm_cmd,
+                                                       {"op": "wait_stop", "timeout_s": 30}))
+            injected = loop.time()
+            await cell.sim.inject("alarm")
+            detected = await watch.first(injected, lambda s: s.get("alarm") is not None)
+            assert detected <= DETECTION_BUDGET_S, f"alarm seen after {detected:.2f} s"
+            assert not cell.sim.snapshot().moving, "the controller stops on an alarm"
+            stopped = await watch.first(injected, lambda s: s.get("alarm") is not None and not s.get("moving"))
+            assert stopped <= DETECTION_BUDGET_S + 0.5, stopped
+            assert watch.latest()["alarm"]["no"] == 1010
+            event = await cell.wait_event("alarm")
+            assert "1010" in event["message"] and "Collision" in event["message"], event
+            replies = await pending
+            assert replies.count == 1, replies.codes
+            await cell.arm.reset()
+            await watch.first(loop.time(), lambda s: s.get("alarm") is None)
+            await cell.arm.mvj([0.0, 30.0, 100.0, 0.0, 45.0, 0.0])
+            await cell.arm.wait_stop(timeout_s=30)
+            assert abs(cell.sim.snapshot().q[0]) < 0.01
+
+    asyncio.run(asyncio.wait_for(body(), 120))
