@@ -34,7 +34,12 @@ class ArmSettings:
     base: Vector6 = ZERO_POSE
 
     def motion_params(self) -> MotionParams:
-        return MotionParams(spd=self.spd, ovrd=self.ovrd, jovrd=self.jovrd, acc=self.accel[0], dec=self.accel[1])
+        # Once per settings object (they are immutable): every move asks for them.
+        cached = self.__dict__.get("_motion_params")
+        if cached is None:
+            cached = MotionParams(spd=self.spd, ovrd=self.ovrd, jovrd=self.jovrd, acc=self.accel[0], dec=self.accel[1])
+            object.__setattr__(self, "_motion_params", cached)
+        return cached
 
 
 @dataclass
@@ -66,7 +71,7 @@ class ArmModel:
         T, flag = self.robot.fk(q, tool=np.array(self.settings.tool), base=np.array(self.settings.base))
         return matrix_to_xyzabc(T), int(flag)
 
-    def to_state(self, *, connected: bool, moving: bool) -> msg.ArmState:
+    def to_state(self, *, connected: bool, moving: bool, fault: str | None = None) -> msg.ArmState:
         s = self.settings
         nan6 = [float("nan")] * 6
         posed = self.pose_and_flag()
@@ -80,7 +85,7 @@ class ArmModel:
             flag=None if posed is None else posed[1],
             ovrd=s.ovrd, jovrd=s.jovrd, spd=float(s.spd), accel=list(s.accel),
             tool=list(s.tool), base=list(s.base),
-            alarm=self.alarm,
+            alarm=self.alarm, fault=fault,
         )  # fmt: skip
 
 

@@ -114,7 +114,7 @@ class ArmMotions:
     async def _send(self, command: msg.ArmMotion, op: str, prepared: PreparedMove, *, recheck: bool) -> msg.MoveReply:
         if self.model.q is None:
             raise Refused("not_ready", "the arm's joints are not known yet (no joint report from the controller)")
-        if recheck or prepared.settings != self.model.settings or not np.allclose(prepared.start_q, self.model.q, atol=1e-6):
+        if recheck or prepared.settings is not self.model.settings or _moved(prepared.start_q, self.model.q):
             # The arm is elsewhere now, or TOOL/BASE, speeds or variables may have changed
             # while the move waited: check again from here (still before any byte).
             prepared = await self._prepare(command, op, self.model.q.copy())
@@ -169,3 +169,8 @@ class ArmMotions:
 def _start_at(command: msg.ArmMotion) -> float | None:
     """A synchronised start (UNIX time the move must begin), if the command asks for one."""
     return getattr(command, "start_at", None)
+
+
+def _moved(before: np.ndarray, now: np.ndarray) -> bool:
+    # Cheaper than np.allclose on the path of every move; the same 1e-6 deg tolerance.
+    return float(np.max(np.abs(before - now))) > 1e-6

@@ -274,7 +274,14 @@ async def _measure(idle_s: float, n: int) -> list[dict]:
                 {"what": f"{op} ({sent}), line free: Zenoh + server", "n": n, **_stats(m.off_the_line),
                  "reference": 0.0, "unit": "ms", "note": "request -> first byte, plus answer read -> reply"},
             ]  # fmt: skip
-        rows += await _move_latency(bench, max(5, n // 2))
+        floor = await _echo_floor(bench, 3 * n)
+        rows.append({"what": "Zenoh echo through the server's event loop (floor)", "n": 3 * n, **_stats(floor),
+                     "reference": 0.0, "unit": "ms", "note": "the transport both ways, no server work"})
+        move_rows = await _move_latency(bench, max(5, n // 2))
+        own = [v - statistics.median(floor) for v in move_rows[-1].pop("samples")]
+        rows += move_rows
+        rows.append({"what": "mvj, line free: the server's own share", "n": len(own), **_stats(own),
+                     "reference": 2.0, "unit": "ms", "note": "Zenoh + server minus the echo floor; goal <= 2 ms"})
         bench.server.poller.resume()
         await asyncio.sleep(0.3)
         for op, fields, sent in ops[:1]:
@@ -311,8 +318,35 @@ async def _move_latency(bench: _Bench, n: int) -> list[dict]:
         {"what": "mvj (JAH1 + MOV JAH1), line free: request -> reply", "n": n, **_stats(reply),
          "reference": statistics.median(wire), "unit": "ms", "note": "reference: wire time of both lines and answers"},
         {"what": "mvj (JAH1 + MOV JAH1), line free: Zenoh + server", "n": n, **_stats(off),
-         "reference": 0.0, "unit": "ms", "note": "includes the limit check and the duration model"},
+         "reference": 0.0, "unit": "ms", "note": "includes the limit check and the duration model", "samples": off},
     ]
+
+
+async def _echo_floor(bench: _Bench, n: int) -> list[float]:
+    """Round trips (ms) of an empty query answered from the server's event loop: what any
+    command pays for Zenoh and the hop onto the loop before the server does anything."""
+    import zenoh
+
+    loop = bench.loop
+    key = bench.server.node.keys.prefix + "/bench/echo"
+
+    def on_query(query: zenoh.Query) -> None:  # Zenoh thread -> the server's loop, as commands go
+        def answer() -> None:
+            query.reply(query.key_expr, b"\x80")
+            query.drop()
+        loop.call_soon_threadsafe(answer)
+
+    queryable = bench.server.node.session.declare_queryable(key, zenoh.handlers.Callback(on_query))
+    try:
+        await asyncio.sleep(0.3)  # the client learns the queryable
+        times = []
+        for _ in range(n + 5):
+            started = loop.time()
+            await bench.client.node.request(key, b"\x80", timeout=5.0)
+            times.append((loop.time() - started) * 1000)
+        return times[5:]
+    finally:
+        queryable.undeclare()
 
 
 def _stats(values: list[float]) -> dict:
