@@ -3,42 +3,21 @@
 from __future__ import annotations
 
 import asyncio
-import signal
 
 import numpy as np
 import pytest
+
+from cell_steps import ready as _ready
+from cell_steps import slow_sequence
+from cell_steps import wait_moving as _wait_moving
 
 from armhand.coordinator.bench import POSES, measure_sync
 from armhand.coordinator.sim_harness import SimulatedCellHarness
 from armhand.runtime import Refused
 
-SLOW = [[-20.0, 40.0, 90.0, 0.0, 45.0, 0.0], [30.0, 20.0, 110.0, 20.0, 30.0, 30.0]]
-
 
 def run(coro):
     return asyncio.run(asyncio.wait_for(coro, 120))
-
-
-async def _ready(cell: SimulatedCellHarness, jovrd: int = 100) -> None:
-    arm = cell.client.arm
-    await arm.cntl(True)
-    await arm.servo(True)
-    await arm.jovrd(jovrd)
-    await arm.mvj(POSES[0])
-    await arm.wait_stop()
-
-
-def slow_sequence(name: str, steps: int = 4) -> dict:
-    return {"name": name, "steps": [
-        {"name": f"leg {i + 1}", "arm": {"op": "mvj", "target": SLOW[i % 2]}, "shape": ("power", "open")[i % 2]}
-        for i in range(steps)
-    ]}  # fmt: skip
-
-
-async def _wait_moving(cell: SimulatedCellHarness) -> None:
-    async with asyncio.timeout(10):
-        while not (cell.cr1.snapshot().moving and cell.ssc32.moving):
-            await asyncio.sleep(0.01)
 
 
 def test_synchronised_steps_start_and_end_together():
@@ -96,23 +75,5 @@ def test_whole_sequence_is_refused_before_any_move():
             assert error.value.code == "unreachable" and "step 2 (nowhere)" in error.value.message
             await asyncio.sleep(0.3)
             assert (len(cell.arm_motions()), len(cell.hand_moves())) == moves_before
-
-    run(body())
-
-
-@pytest.mark.parametrize("victim, survivor", [("arm", "hand"), ("hand", "arm")])
-def test_killing_a_device_server_mid_step_stops_the_other(victim, survivor):
-    async def body():
-        async with SimulatedCellHarness(prefix=f"armhand-t-kill-{victim}") as cell:
-            await _ready(cell, jovrd=15)
-            accepted = await cell.client.coord.run(sequence=slow_sequence(f"kill {victim}"))
-            await _wait_moving(cell)
-            child = next(c for c in cell.supervisor.children if c.name == victim)
-            child.process.send_signal(signal.SIGKILL)
-            final = await cell.client.coord.follow(accepted["sequence"], timeout=10)
-            assert final["state"] == "aborted" and victim in final["reason"]
-            await asyncio.sleep(0.5)
-            still_moving = cell.ssc32.moving if survivor == "hand" else cell.cr1.snapshot().moving
-            assert not still_moving, f"the {survivor} kept moving after the {victim} server died"
 
     run(body())

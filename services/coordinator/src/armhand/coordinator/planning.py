@@ -8,6 +8,8 @@ sequence, naming the step."""
 
 from __future__ import annotations
 
+import time
+
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -66,9 +68,12 @@ class Planner:
     def plan(self, sequence: Sequence, start: ArmStart, hand_lo: np.ndarray | None, hand_hi: np.ndarray | None) -> list[PlannedStep]:
         q, tool, base, params = np.array(start.q, dtype=float), start.tool, start.base, start.params
         planned = []
+        # Detections are judged fresh as of the moment planning begins: following the earlier
+        # steps' paths takes time that must not age the later steps' targets.
+        seen_at = time.time()
         for index, step in enumerate(sequence.steps):
             try:
-                arm = self._arm_command(step)
+                arm = self._arm_command(step, seen_at)
                 hand = self._hand_command(step, hand_lo, hand_hi)
             except (CellConfigError, ValueError) as error:
                 raise _step_error(index, step, "bad_request", str(error)) from None
@@ -104,7 +109,7 @@ class Planner:
 
     # -- parts --------------------------------------------------------------------------
 
-    def _arm_command(self, step: Step) -> dict[str, Any] | None:
+    def _arm_command(self, step: Step, seen_at: float) -> dict[str, Any] | None:
         if step.arm is not None:
             return msgspec.to_builtins(step.arm)
         if step.pose is not None:
@@ -115,7 +120,7 @@ class Planner:
             if offset is None:
                 shape = step.shape or self.cell.pick_shape
                 offset = self.cell.grasp_offset(shape)
-            seen = self.vision.find(target.label, target.camera)
+            seen = self.vision.find(target.label, target.camera, now=seen_at)
             palm = seen.world @ xyzabc_to_matrix(np.asarray(offset, dtype=float))
             command: dict[str, Any] = {"op": target.op, "target": matrix_to_xyzabc(palm).tolist()}
             if target.flag is not None:

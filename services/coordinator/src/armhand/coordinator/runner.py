@@ -21,6 +21,10 @@ from armhand.schemas import decode_plain, encode
 # in-flight JPOSF poll (~112 ms at 9600 baud) and write the move's pose variable (~70 ms).
 SYNC_LEAD_S = 0.35
 WAIT_MARGIN_S = 10.0
+# The coordinator's motion-lease id: while a sequence runs it holds both devices' lease, so
+# that if the coordinator dies (its token P/lease/coordinator goes) both servers stop.
+LEASE_CLIENT = "coordinator"
+_HAND_MOTION_OPS = ("move", "move_pulses")
 
 
 class Aborted(Exception):
@@ -47,6 +51,15 @@ class Runner:
         except RequestTimeout:
             raise Aborted("timeout", f"the {device} did not answer {command['op']} in {timeout} s") from None
 
+    async def acquire_lease(self) -> None:
+        """Both devices' motion lease, or Aborted (e.g. an operator holds it)."""
+        for device in ("arm", "hand"):
+            await self._call(device, {"op": "acquire", "client": LEASE_CLIENT}, timeout=5.0)
+
+    async def release_lease(self) -> None:
+        await asyncio.gather(*(self._call(device, {"op": "release", "client": LEASE_CLIENT}, timeout=3.0)
+                               for device in ("arm", "hand")), return_exceptions=True)
+
     async def run(self, steps: list[PlannedStep]) -> None:
         for step in steps:
             self._on_progress(step.index)
@@ -55,6 +68,10 @@ class Runner:
     async def _execute(self, step: PlannedStep) -> None:
         arm, hand = step.arm, step.hand
         arm_moves = arm is not None and arm["op"] in MOTION_OPS
+        if arm_moves:
+            arm = {**arm, "client": LEASE_CLIENT}
+        if hand is not None and hand["op"] in _HAND_MOTION_OPS:
+            hand = {**hand, "client": LEASE_CLIENT}
         if arm is not None and hand is not None and step.sync and arm_moves:
             start_at = time.time() + SYNC_LEAD_S
             await asyncio.gather(
@@ -70,7 +87,7 @@ class Runner:
         if arm_moves:
             waits.append(self._call("arm", {"op": "wait_stop", "timeout_s": step.arm_seconds + WAIT_MARGIN_S},
                                     timeout=step.arm_seconds + 2 * WAIT_MARGIN_S))
-        if hand is not None and hand["op"] in ("move", "move_pulses"):
+        if hand is not None and hand["op"] in _HAND_MOTION_OPS:
             seconds = (step.hand_ms or 0) / 1000.0
             waits.append(self._call("hand", {"op": "wait_stop", "timeout_s": seconds + WAIT_MARGIN_S},
                                     timeout=seconds + 2 * WAIT_MARGIN_S))

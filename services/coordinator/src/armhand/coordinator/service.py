@@ -13,9 +13,10 @@ import numpy as np
 
 from armhand.coordinator.cell_config import CellConfig
 from armhand.coordinator.planning import ArmStart, PlannedStep, Planner
-from armhand.coordinator.runner import Aborted, Runner
+from armhand.coordinator.runner import LEASE_CLIENT, Aborted, Runner
 from armhand.coordinator.sequences import SequenceError, load_sequence, pick_and_place
 from armhand.coordinator.vision import VisionTracker
+from armhand.kinematics import warmup
 from armhand.kinematics.motion import MotionParams
 from armhand.runtime import NoService, Node, Refused, RequestTimeout
 from armhand.schemas import decode_plain, encode
@@ -47,11 +48,16 @@ class Coordinator:
 
     async def run(self, stop: asyncio.Event) -> None:
         node, keys = self.node, self.keys
+        # The planner's first IK would load the kinematics kernels (~0.6 s, more on a loaded
+        # machine) on the loop, in the middle of judging how fresh a detection is.
+        await asyncio.to_thread(warmup)
         node.subscribe(keys.vision_objects("*"), self.vision.on_objects)
         node.subscribe(keys.arm_state, self._on_arm_state)
         node.subscribe(keys.arm_event, self._on_device_event)
         node.subscribe(keys.hand_event, self._on_device_event)
         node.watch_alive(keys.alive("*"), self._on_alive)
+        # The dead-man token for the motion lease the coordinator takes while a sequence runs.
+        node.declare_token(keys.lease(LEASE_CLIENT))
         node.serve(keys.coord_cmd, self.handle, CoordCommand, ops=ops_of(*COORD_COMMANDS))
         try:
             while not stop.is_set():
@@ -78,7 +84,7 @@ class Coordinator:
 
     def _on_device_event(self, key: str, payload: bytes) -> None:
         event = decode_plain(payload)
-        if self._running() and event.get("kind") in ("alarm", "error", "disconnected"):
+        if self._running() and event.get("kind") in ("alarm", "error", "disconnected", "fault"):
             device = key.split("/")[-2]
             asyncio.get_running_loop().create_task(self._abort("device_error", f"{device} {event.get('kind')}: {event.get('message')}"))
 
@@ -121,12 +127,19 @@ class Coordinator:
         if missing:
             raise Refused("not_ready", f"{' and '.join(missing)} server{'s are' if len(missing) > 1 else ' is'} not running")
         sequence = self._resolve(command)
+        start = self._arm_start()
+        lo, hi = await self._hand_limits()
+        # Last before planning, so that the detections the plan takes are as fresh as the
+        # camera makes them (a slow hand reply must not age them past max_age_s).
         for step in sequence.steps:
             if step.vision is not None:
                 await self.vision.wait_fresh(step.vision.label, step.vision.camera)
-        start = self._arm_start()
-        lo, hi = await self._hand_limits()
         steps = self.planner.plan(sequence, start, lo, hi)
+        try:
+            await self.runner.acquire_lease()
+        except Aborted as error:
+            await self.runner.release_lease()
+            raise Refused(error.code, f"{error.reason}; nothing was moved") from None
         self._plan = steps
         self._started = time.monotonic()
         self.state = CoordState(state="running", sequence=sequence.name, step=0, steps=len(steps),
@@ -165,6 +178,9 @@ class Coordinator:
         except Aborted as error:
             await self._finish_aborted(error.code, error.reason)
             return
+        finally:
+            if not asyncio.current_task().cancelling():
+                await self.runner.release_lease()
         elapsed = time.monotonic() - self._started
         self.state = CoordState(state="done", sequence=name, step=len(steps), steps=len(steps), elapsed_s=elapsed, remaining_s=0.0)
         self._emit("done", f"sequence {name!r} done in {elapsed:.2f} s", data={"elapsed_s": elapsed})
@@ -185,6 +201,7 @@ class Coordinator:
         if self.state.state == "aborted":
             return
         unstopped = await self.runner.stop_devices()
+        await self.runner.release_lease()
         elapsed = time.monotonic() - self._started
         self.state = CoordState(state="aborted", sequence=self.state.sequence, step=self.state.step, steps=self.state.steps,
                                 elapsed_s=elapsed, remaining_s=None, reason=f"{code}: {reason}")

@@ -69,25 +69,46 @@ class Supervisor:
         self.router = await Node.open(config, KeySpace(self.prefix), "router")
         return self.router
 
+    async def start_router_process(self) -> Node:
+        """The router as its own process (`armhand router`), so that its memory and CPU can
+        be watched apart from the supervisor's; the supervisor joins it as a client."""
+        await self.spawn("router", "router", "--listen", self.endpoint, "--no-multicast-scouting", "--quiet",
+                         ready_word="ready", network=False)
+        config = build_config(connect=[self.endpoint], multicast_scouting=False, mode="client")
+        self.router = await Node.open(config, KeySpace(self.prefix), "supervisor")
+        return self.router
+
     async def spawn(self, name: str, *args: str, ready_word: str | None = None, network: bool = True) -> Child:
         argv = [*CLI, *args, *(self.client_flags if network else []), "--log-level", self.log_level]
-        child = Child(name, argv, ready_word)
+        return await self._launch(Child(name, argv, ready_word))
+
+    async def _launch(self, child: Child) -> Child:
         child.process = await asyncio.create_subprocess_exec(
-            *argv, stdin=asyncio.subprocess.DEVNULL, stdout=asyncio.subprocess.PIPE, stderr=asyncio.subprocess.STDOUT,
+            *child.argv, stdin=asyncio.subprocess.DEVNULL, stdout=asyncio.subprocess.PIPE, stderr=asyncio.subprocess.STDOUT,
             env=dict(os.environ, PYTHONUNBUFFERED="1"),
         )
         self.children.append(child)
-        if ready_word:
+        if child.ready_word:
             async with asyncio.timeout(60):
                 while True:
                     line = (await child.process.stdout.readline()).decode(errors="replace")
                     if not line:
-                        raise RuntimeError(f"{name} exited while starting:\n" + "".join(child.output))
+                        raise RuntimeError(f"{child.name} exited while starting:\n" + "".join(child.output))
                     child.output.append(line)
-                    if ready_word in line:
+                    if child.ready_word in line:
                         break
         asyncio.get_running_loop().create_task(self._drain(child))
         return child
+
+    async def restart(self, name: str) -> Child:
+        """Start child `name` again with the same command line (killing it first if it still
+        runs): a crashed service comes back without the others restarting."""
+        old = next(c for c in reversed(self.children) if c.name == name)
+        if old.process is not None and old.process.returncode is None:
+            old.process.kill()
+            await old.process.wait()
+        self.children.remove(old)
+        return await self._launch(Child(old.name, old.argv, old.ready_word))
 
     async def _drain(self, child: Child) -> None:
         """Keep the child's output (its last lines explain a crash) without blocking it."""
@@ -130,11 +151,12 @@ class Supervisor:
             self.router = None
 
 
-async def start_simulated_cell(supervisor: Supervisor, *, with_vision: bool = False) -> None:
-    """Both simulators on ptys, then every service, then wait for their liveliness."""
+async def start_simulated_cell(supervisor: Supervisor, *, with_vision: bool = False, router_process: bool = False) -> None:
+    """Both simulators on ptys, then every service, then wait for their liveliness.
+    `router_process`: the router runs as its own process instead of in the supervisor's."""
     cr1 = str(supervisor.workdir / "cr1")
     ssc32 = str(supervisor.workdir / "ssc32")
-    await supervisor.start_router()
+    await (supervisor.start_router_process() if router_process else supervisor.start_router())
     await asyncio.gather(
         supervisor.spawn("sim cr1", "sim", "cr1", "--link", cr1, ready_word="simulator on", network=False),
         supervisor.spawn("sim ssc32", "sim", "ssc32", "--link", ssc32, ready_word="simulator on", network=False),

@@ -19,6 +19,8 @@ from collections.abc import Awaitable, Callable
 from armhand.runtime.errors import Refused
 from armhand.runtime.node import Node
 
+_TOKEN_ATTEMPTS = 4
+_TOKEN_RETRY_S = 0.25
 # on_lost(client, why): stop the device and say so; awaited on the event loop.
 LostHandler = Callable[[str, str], Awaitable[None]]
 Emit = Callable[..., None]
@@ -50,8 +52,14 @@ class MotionLease:
             raise Refused("forbidden", f"the {self.device} is leased to {self.holder!r}; it must release it "
                                        f"(or its token {self.node.keys.lease(self.holder)} go away) first")
         loop = asyncio.get_running_loop()
-        asked_at = loop.time()
-        present = key in await self.node.alive(key)
+        for attempt in range(_TOKEN_ATTEMPTS):
+            # A token declared just before the acquire may still be on its way through the
+            # router (seen on a loaded machine): ask again before refusing.
+            asked_at = loop.time()
+            present = key in await self.node.alive(key)
+            if present or attempt == _TOKEN_ATTEMPTS - 1:
+                break
+            await asyncio.sleep(_TOKEN_RETRY_S)
         if not present or self._gone_at.get(key, -math.inf) >= asked_at:
             raise Refused("not_ready", f"no liveliness token {key}: declare it before acquiring the {self.device} "
                                        "(it is what stops the device if you vanish)")

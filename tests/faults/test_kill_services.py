@@ -1,0 +1,72 @@
+"""kill -9 of each service while the cell moves (issue 9 item 1): the rest detects it
+through liveliness and stops safely; restarting the killed service restores the cell
+without restarting the others."""
+
+from __future__ import annotations
+
+import asyncio
+import signal
+
+import pytest
+
+from sibling_modules import sibling_module
+
+from armhand.coordinator.sim_harness import SimulatedCellHarness
+from armhand.runtime import NoService, Refused
+
+steps = sibling_module("coordinator", "cell_steps")
+
+# What must stand still after the victim died: the devices whose server still lives (the
+# coordinator's lease token going stops both devices through their servers).
+STOPPED_AFTER = {"arm": ("hand",), "hand": ("arm",), "coord": ("arm", "hand")}
+# Liveliness loss, the stop request, and the CR1's deceleration (ACCEL 100: 0.2 s).
+STOP_BUDGET_S = 2.5
+
+
+@pytest.mark.parametrize("victim", ["arm", "hand", "coord"])
+def test_kill_9_mid_sequence_stops_the_rest_and_a_restart_restores_the_cell(victim):
+    async def body():
+        async with SimulatedCellHarness(prefix=f"armhand-t-kill9-{victim}") as cell:
+            supervisor = cell.supervisor
+            await steps.ready(cell, jovrd=15)
+            accepted = await cell.client.coord.run(sequence=steps.slow_sequence(f"kill {victim}"))
+            await steps.wait_moving(cell)
+            others = {c.name: c.process.pid for c in supervisor.children if c.name != victim}
+            victim_child = next(c for c in supervisor.children if c.name == victim)
+            victim_child.process.send_signal(signal.SIGKILL)
+            for device in STOPPED_AFTER[victim]:
+                took = await steps.wait_still(cell, device, timeout=10)
+                assert took <= STOP_BUDGET_S, f"the {device} stopped {took:.2f} s after the {victim} server died"
+            if victim != "coord":
+                final = await cell.client.coord.follow(accepted["sequence"], timeout=10)
+                assert final["state"] == "aborted" and victim in final["reason"], final
+
+            await supervisor.restart(victim)
+            await supervisor.wait_alive([victim], timeout=60)
+            assert {c.name: c.process.pid for c in supervisor.children if c.name != victim} == others, \
+                "another service was restarted"
+            assert not supervisor.crashed()
+            await answering(cell.client.arm.wait_stop, timeout_s=30)  # a CR1 whose server died finishes its move
+            await answering(cell.client.hand.wait_stop, timeout_s=30)
+            await cell.client.arm.jovrd(100)
+            again = await answering(cell.client.coord.run, sequence=steps.slow_sequence("after restart", steps=2))
+            final = await cell.client.coord.follow(again["sequence"], timeout=30)
+            assert final["state"] == "done", final
+
+    asyncio.run(asyncio.wait_for(body(), 150))
+
+
+async def answering(call, **fields) -> dict:
+    """`call(**fields)` once the restarted service serves it: until then the honest answers
+    are NoService (its queryable is not declared yet) or not_ready (its device line, or the
+    coordinator's view of the new server, is not up yet)."""
+    async with asyncio.timeout(30):
+        while True:
+            try:
+                return await call(**fields)
+            except NoService:
+                pass
+            except Refused as refusal:
+                if refusal.code != "not_ready":
+                    raise
+            await asyncio.sleep(0.2)
