@@ -17,8 +17,14 @@ POSITION_TARGET = re.compile(r"^P[A-Z0-9_]{0,15}(\*P[A-Z0-9_]{0,15})?$")
 RESERVED_POSITIONS = {"P_CURR", "P_NTOOL", "P_NBASE"}
 
 
+# No length (mm) or angle (deg) of this cell comes near it; beyond it the kinematics would
+# only overflow into inf/NaN answers (found by the hostile-input suite with 1e308).
+MAX_MAGNITUDE = 1e6
+
+
 def finite(name: str, values: Iterable[Any], allow_none: bool = False) -> None:
-    """Refuse NaN and infinity (and None unless allowed) anywhere in a nested list."""
+    """Refuse NaN and infinity (and None unless allowed) anywhere in a nested list, and
+    magnitudes beyond MAX_MAGNITUDE."""
     for index, value in _walk(values):
         if value is None:
             if not allow_none:
@@ -26,6 +32,8 @@ def finite(name: str, values: Iterable[Any], allow_none: bool = False) -> None:
         elif isinstance(value, float) and not math.isfinite(value):
             if not (allow_none and math.isnan(value)):
                 raise ValueError(f"{name}{index} is {value}; a finite number is required")
+        elif isinstance(value, int | float) and abs(value) > MAX_MAGNITUDE:
+            raise ValueError(f"{name}{index} is {value:g}; numbers up to ±{MAX_MAGNITUDE:g} (mm, degrees) are accepted")
 
 
 def _walk(values: Any, prefix: str = "") -> Iterable[tuple[str, Any]]:
