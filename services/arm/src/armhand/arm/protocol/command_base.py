@@ -34,6 +34,10 @@ class Command:
 
     def encode(self, robot: int = ROBOT_NUMBER) -> bytes:
         """`1;1;<body>` CR."""
+        if robot == ROBOT_NUMBER:
+            line = self.__dict__.get("_line")
+            if line is not None:
+                return line
         return frame_line(self.body(), self.slot, robot)
 
     def result(self, reply: Reply) -> object | None:
@@ -41,7 +45,9 @@ class Command:
         return None
 
     def __post_init__(self) -> None:
-        self.encode()  # builds the line once, so an over-long command fails at construction
+        # The line is built once, here: an over-long command fails at construction, and the
+        # move path does not format its numbers again when it sends them.
+        store_normalised(self, "_line", frame_line(self.body(), self.slot, ROBOT_NUMBER))
 
 
 def exec_statement(statement: str) -> str:
