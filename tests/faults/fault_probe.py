@@ -90,3 +90,42 @@ async def ask_counting(node: Node, key: str, body: dict[str, Any], timeout: floa
         await finished
     await asyncio.sleep(0.05)  # a reply handed over by another Zenoh thread just before the end lands too
     return Replies(oks, refusals)
+
+
+@dataclass(frozen=True)
+class LineFault:
+    value: float | None  # the slowdown for 'slow'
+    says: str  # words the state's fault must contain ('' for drop: connected is false)
+    codes: set[str]  # what the request pending when it struck may get
+
+
+async def cycle_faults(sim, watch: StateWatch, node: Node, key: str, faults: dict[str, LineFault],
+                       pending_request: Callable[[int], dict], works_again: Callable[[], Any]) -> dict[str, tuple[float, float]]:
+    """Each fault in turn on `sim`: inject it with a request pending, see it in the state,
+    count the request's replies, clear it, wait for a healthy state and `works_again()`.
+    Returns fault -> (seconds to detection, seconds to recovery); asserts the budget."""
+    loop = asyncio.get_running_loop()
+    await watch.first(loop.time(), healthy)
+    report = {}
+    for i, (name, fault) in enumerate(faults.items()):
+        injected = loop.time()
+        await sim.inject(name, fault.value)
+        pending = asyncio.create_task(ask_counting(node, key, pending_request(i)))
+        detected = await watch.first(injected, faulty)
+        state = next(s for at, s in watch.states if at >= injected and faulty(s))
+        replies = await pending
+        assert replies.count == 1, f"{name}: {replies.codes}"
+        assert set(replies.codes) <= fault.codes, f"{name}: the pending request got {replies.refusals or replies.oks}"
+        if name == "drop":
+            assert state["connected"] is False, state
+        else:
+            assert fault.says in (state["fault"] or ""), f"{name}: the state says {state['fault']!r}"
+        cleared = loop.time()
+        await sim.clear(name)
+        recovered = await watch.first(cleared, healthy, timeout=15.0)
+        await works_again()
+        report[name] = (round(detected, 2), round(recovered, 2))
+    late = {f: d for f, (d, _) in report.items() if d > DETECTION_BUDGET_S}
+    assert not late, f"detected later than {DETECTION_BUDGET_S} s: {late} (all: {report})"
+    print("faults (detected s, recovered s):", report)
+    return report

@@ -7,51 +7,32 @@ from __future__ import annotations
 
 import asyncio
 
-from fault_probe import DETECTION_BUDGET_S, StateWatch, ask_counting, faulty, healthy
+from fault_probe import DETECTION_BUDGET_S, LineFault, StateWatch, ask_counting, cycle_faults
 from sibling_modules import sibling_module
 
 arm_cell = sibling_module("arm", "arm_cell").arm_cell
 
-# fault -> (slowdown value, words the state's fault must contain, codes the pending request may get)
 LINE_FAULTS = {
-    "mute": (None, "did not answer", {"timeout", "not_ready"}),
-    "garbage": (None, "unreadable", {"device_error", "not_ready"}),
-    "truncate": (None, "did not answer", {"timeout", "not_ready"}),
-    "slow": (10.0, "", {"timeout", "ok"}),  # JPOSF's 95 characters at a tenth of 9600 baud outlast its timeout
-    "drop": (None, "", {"not_ready", "timeout"}),
+    "mute": LineFault(None, "did not answer", {"timeout", "not_ready"}),
+    "garbage": LineFault(None, "unreadable", {"device_error", "not_ready"}),
+    "truncate": LineFault(None, "did not answer", {"timeout", "not_ready"}),
+    # JPOSF's 95 characters at a tenth of 9600 baud outlast its timeout.
+    "slow": LineFault(10.0, "", {"timeout", "ok"}),
+    "drop": LineFault(None, "", {"not_ready", "timeout"}),
 }
 
 
 def test_every_line_fault_is_detected_answered_and_recovered(tmp_path, zenoh_endpoint):
     async def body():
         async with arm_cell(tmp_path, zenoh_endpoint) as cell:
-            loop = asyncio.get_running_loop()
-            watch = StateWatch(loop)
+            watch = StateWatch(asyncio.get_running_loop())
             cell.arm.subscribe(watch)
-            await watch.first(loop.time(), healthy)
-            node, key = cell.client.node, cell.client.node.keys.arm_cmd
-            report = {}
-            for fault, (value, words, codes) in LINE_FAULTS.items():
-                injected = loop.time()
-                await cell.sim.inject(fault, value)
-                pending = asyncio.create_task(ask_counting(node, key, {"op": "get_joints"}))
-                detected = await watch.first(injected, faulty)
-                state = next(s for at, s in watch.states if at >= injected and faulty(s))
-                replies = await pending
-                assert replies.count == 1, f"{fault}: {replies.codes}"
-                assert set(replies.codes) <= codes, f"{fault}: pending get_joints got {replies.refusals or replies.oks}"
-                if fault == "drop":
-                    assert state["connected"] is False, state
-                else:
-                    assert words in (state["fault"] or ""), f"{fault}: the state says {state['fault']!r}"
-                cleared = loop.time()
-                await cell.sim.clear(fault)
-                recovered = await watch.first(cleared, healthy, timeout=15.0)
-                assert len(await cell.arm.get_joints()) == 6, f"{fault}: no joints after recovery"
-                report[fault] = (detected, recovered)
-            slow = {f: round(d, 2) for f, (d, _) in report.items() if d > DETECTION_BUDGET_S}
-            assert not slow, f"detected later than {DETECTION_BUDGET_S} s: {slow} (all: {report})"
-            print("arm faults (detected s, recovered s):", {f: (round(d, 2), round(r, 2)) for f, (d, r) in report.items()})
+
+            async def works_again():
+                assert len(await cell.arm.get_joints()) == 6
+
+            await cycle_faults(cell.sim, watch, cell.client.node, cell.client.node.keys.arm_cmd, LINE_FAULTS,
+                               lambda _i: {"op": "get_joints"}, works_again)
 
     asyncio.run(asyncio.wait_for(body(), 180))
 
