@@ -48,7 +48,7 @@ COMMANDS: tuple[Command, ...] = (
     Command(("record",), "armhand.client.monitor.record_command", "record the cell into an .rrd file", 6, "armhand-client[monitor]"),
     Command(("urdf",), "armhand.client.monitor.urdf_command", "export the URDF of the arm with the hand", 6, "armhand-client[monitor]"),
     Command(("router",), "armhand.client.cli.router_command", "run a Zenoh router from a json5 config", 8, "armhand-client"),
-    Command(("bench",), "armhand.client.cli.bench_command", "benchmarks (kin, arm, hand, coord, monitor)", 3, "armhand-client"),
+    Command(("bench",), "armhand.client.cli.bench_command", "benchmarks (kin, arm, hand, coord, monitor, load)", 3, "armhand-client"),
     Command(("schema",), "armhand.client.cli.schema_command", "export the wire contract as JSON Schema files", 2, "armhand-client"),
 )
 

@@ -1,0 +1,56 @@
+"""Issue 9, load: 10 subscriber processes and 5 commanding clients for 60 s on the simulated
+cell (every service its own process). ARMHAND_LOAD_S changes the length."""
+
+from __future__ import annotations
+
+import os
+
+from armhand.coordinator.load_run import format_rows, run_load_bench
+
+LOAD_S = float(os.environ.get("ARMHAND_LOAD_S", "60"))
+SUBSCRIBERS, COMMANDERS = 10, 5
+# Thresholds: see the comments at each assertion.
+STATE_DELIVERED_MIN = 0.99
+RSS_GROWTH_MAX_KIB = 2048
+
+
+def test_the_cell_under_ten_subscribers_and_five_commanders(capsys):
+    report = run_load_bench(LOAD_S, subscribers=SUBSCRIBERS, commanders=COMMANDERS, prefix="armhand-t-load")
+    with capsys.disabled():  # the measured table (rates, drops, p99 latency, RSS) in every run's output
+        print("\n" + format_rows(report))
+    run = report["run"]
+    assert not run["crashed"], run["crashed"]
+    assert run["subscribers"] == SUBSCRIBERS and run["duration_s"] >= LOAD_S
+
+    # Events are published with congestion control BLOCK: every subscriber sees every one.
+    assert {e["key"] for e in report["events"]} >= {"arm/event", "hand/event"}  # the mix moves both devices
+    for event in report["events"]:
+        assert event["subscribers_seeing"] == SUBSCRIBERS, event
+        assert event["gaps_total"] == 0 and event["missing_total"] == 0 and event["out_of_order_total"] == 0, event
+        assert event["restarts_max"] == 0, event
+
+    # Every request is answered exactly once (a refusal is an answer); most of the mix succeeds.
+    replies = report["replies"]
+    assert replies["requests"] > 20 * LOAD_S  # the clients really were busy (about 35/s here)
+    assert replies["exactly_once"] == replies["requests"], replies
+    everything = next(r for r in report["latency"] if r["op"] == "all")
+    assert everything["ok"] >= 0.95 * everything["n"], report["latency"]
+
+    # States use congestion control DROP, so a loss is allowed by design; measured here: none
+    # on loopback at these rates (hand about 60/s, arm about 10/s, to 10 subscribers), so
+    # 99 % leaves room for a loaded machine without hiding a real delivery problem.
+    for state in report["states"]:
+        assert state["subscribers_seeing"] == SUBSCRIBERS, state
+        assert state["delivered_min"] >= STATE_DELIVERED_MIN, state
+        assert state["restarts_max"] == 0, state
+    assert {s["key"] for s in report["states"]} >= {"arm/state", "hand/state"}
+
+    # Memory flat. Measured here over the second half of 60 s runs: at most 110 KiB for any
+    # process (allocator noise). In those 30 s the kinematics service answers about 580
+    # requests, the hand server about 290 and publishes about 1900 states, so a leak of
+    # 4 KiB per request or 1 KiB per state would pass 2 MiB; the bound is ~20x the noise.
+    # (Runs much shorter than 60 s put start-up growth into the "second half": the router
+    # grew 1.7 MiB in a 15 s run.)
+    for process in report["memory"]:
+        growth = process["growth_second_half_kib"]
+        assert growth is not None and growth < RSS_GROWTH_MAX_KIB, process
