@@ -12,6 +12,17 @@ sys.path.insert(0, str(ROOT / "tests"))
 
 from zenoh_helpers import free_port  # noqa: E402
 
+# Suites that start a whole cell (router, simulators, every service as a process) and time
+# what it does: one worker runs them in turn, the other worker takes everything else.
+CELL_SUITES = ("coordinator", "deploy_netns", "faults", "load")
+
+
+def pytest_collection_modifyitems(config, items):
+    for item in items:
+        parts = Path(str(item.fspath)).resolve().relative_to(ROOT / "tests").parts
+        if parts and parts[0] in CELL_SUITES:
+            item.add_marker(pytest.mark.xdist_group("cell"))
+
 
 @pytest.fixture
 def zenoh_endpoint() -> str:

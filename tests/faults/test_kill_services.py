@@ -1,13 +1,12 @@
 """kill -9 of each service while the cell moves (issue 9 item 1): the rest detects it
 through liveliness and stops safely; restarting the killed service restores the cell
-without restarting the others."""
+without restarting the others. One cell, the arm, hand and coordinator services killed in
+turn."""
 
 from __future__ import annotations
 
 import asyncio
 import signal
-
-import pytest
 
 from sibling_modules import sibling_module
 
@@ -23,37 +22,37 @@ STOPPED_AFTER = {"arm": ("hand",), "hand": ("arm",), "coord": ("arm", "hand")}
 STOP_BUDGET_S = 2.5
 
 
-@pytest.mark.parametrize("victim", ["arm", "hand", "coord"])
-def test_kill_9_mid_sequence_stops_the_rest_and_a_restart_restores_the_cell(victim):
+def test_kill_9_mid_sequence_stops_the_rest_and_a_restart_restores_the_cell():
     async def body():
-        async with SimulatedCellHarness(prefix=f"armhand-t-kill9-{victim}") as cell:
+        async with SimulatedCellHarness(prefix="armhand-t-kill9") as cell:
             supervisor = cell.supervisor
-            await steps.ready(cell, jovrd=15)
-            accepted = await cell.client.coord.run(sequence=steps.slow_sequence(f"kill {victim}"))
-            await steps.wait_moving(cell)
-            others = {c.name: c.process.pid for c in supervisor.children if c.name != victim}
-            victim_child = next(c for c in supervisor.children if c.name == victim)
-            victim_child.process.send_signal(signal.SIGKILL)
-            for device in STOPPED_AFTER[victim]:
-                took = await steps.wait_still(cell, device, timeout=10)
-                assert took <= STOP_BUDGET_S, f"the {device} stopped {took:.2f} s after the {victim} server died"
-            if victim != "coord":
-                final = await cell.client.coord.follow(accepted["sequence"], timeout=10)
-                assert final["state"] == "aborted" and victim in final["reason"], final
+            for victim, stopped in STOPPED_AFTER.items():
+                await answering(cell.client.arm.jovrd, value=15)
+                await steps.ready(cell, jovrd=15)
+                accepted = await answering(cell.client.coord.run, sequence=steps.slow_sequence(f"kill {victim}"))
+                await steps.wait_moving(cell)
+                others = {c.name: c.process.pid for c in supervisor.children if c.name != victim}
+                next(c for c in supervisor.children if c.name == victim).process.send_signal(signal.SIGKILL)
+                for device in stopped:
+                    took = await steps.wait_still(cell, device, timeout=10)
+                    assert took <= STOP_BUDGET_S, f"the {device} stopped {took:.2f} s after the {victim} server died"
+                if victim != "coord":
+                    final = await cell.client.coord.follow(accepted["sequence"], timeout=10)
+                    assert final["state"] == "aborted" and victim in final["reason"], final
 
-            await supervisor.restart(victim)
-            await supervisor.wait_alive([victim], timeout=60)
-            assert {c.name: c.process.pid for c in supervisor.children if c.name != victim} == others, \
-                "another service was restarted"
-            assert not supervisor.crashed()
-            await answering(cell.client.arm.wait_stop, timeout_s=30)  # a CR1 whose server died finishes its move
-            await answering(cell.client.hand.wait_stop, timeout_s=30)
+                await supervisor.restart(victim)
+                await supervisor.wait_alive([victim], timeout=60)
+                assert {c.name: c.process.pid for c in supervisor.children if c.name != victim} == others, \
+                    f"another service was restarted after the {victim}"
+                assert not supervisor.crashed()
+                await answering(cell.client.arm.wait_stop, timeout_s=30)  # a CR1 whose server died ends its move
+                await answering(cell.client.hand.wait_stop, timeout_s=30)
             await cell.client.arm.jovrd(100)
-            again = await answering(cell.client.coord.run, sequence=steps.slow_sequence("after restart", steps=2))
+            again = await answering(cell.client.coord.run, sequence=steps.slow_sequence("after the restarts", steps=2))
             final = await cell.client.coord.follow(again["sequence"], timeout=30)
             assert final["state"] == "done", final
 
-    asyncio.run(asyncio.wait_for(body(), 150))
+    asyncio.run(asyncio.wait_for(body(), 240))
 
 
 async def answering(call, **fields) -> dict:

@@ -1,23 +1,35 @@
 """Issue 9, load: 10 subscriber processes and 5 commanding clients for 60 s on the simulated
-cell (every service its own process). ARMHAND_LOAD_S changes the length."""
+cell (every service its own process), through `armhand bench load --json` so the command's
+JSON document is checked in the same run. ARMHAND_LOAD_S changes the length."""
 
 from __future__ import annotations
 
+import json
 import os
+import subprocess
+import sys
 
-from armhand.coordinator.load_run import format_rows, run_load_bench
+from armhand.coordinator.load_run import format_rows
 
 LOAD_S = float(os.environ.get("ARMHAND_LOAD_S", "60"))
 SUBSCRIBERS, COMMANDERS = 10, 5
 # Thresholds: see the comments at each assertion.
 STATE_DELIVERED_MIN = 0.99
 RSS_GROWTH_MAX_KIB = 2048
+CLI = [sys.executable, "-m", "armhand.client.cli.main", "bench", "load"]
 
 
 def test_the_cell_under_ten_subscribers_and_five_commanders(capsys):
-    report = run_load_bench(LOAD_S, subscribers=SUBSCRIBERS, commanders=COMMANDERS, prefix="armhand-t-load")
+    result = subprocess.run([*CLI, "--duration", f"{LOAD_S:g}", "--subscribers", str(SUBSCRIBERS),
+                             "--commanders", str(COMMANDERS), "--json"],
+                            capture_output=True, text=True, timeout=LOAD_S + 240)
+    assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-3000:]
+    document = json.loads(result.stdout)  # the whole stdout is the one document
+    assert document["machine"]
+    report = document["results"]["load on the simulated cell"]
     with capsys.disabled():  # the measured table (rates, drops, p99 latency, RSS) in every run's output
         print("\n" + format_rows(report))
+    check_fields(report)
     run = report["run"]
     assert not run["crashed"], run["crashed"]
     assert run["subscribers"] == SUBSCRIBERS and run["duration_s"] >= LOAD_S
@@ -54,3 +66,17 @@ def test_the_cell_under_ten_subscribers_and_five_commanders(capsys):
     for process in report["memory"]:
         growth = process["growth_second_half_kib"]
         assert growth is not None and growth < RSS_GROWTH_MAX_KIB, process
+
+
+def check_fields(load: dict) -> None:
+    """The document has what `armhand bench load --json` promises its readers."""
+    for state in load["states"]:
+        assert {"published", "published_per_s", "delivered_min", "missing_total", "gaps_total", "age_p99_ms_max"} <= state.keys()
+    for event in load["events"]:
+        assert {"published", "gaps_total", "missing_total", "out_of_order_total"} <= event.keys()
+    assert len(load["subscribers"]) == SUBSCRIBERS
+    assert {"state_received", "state_missing", "state_gaps", "event_gaps"} <= load["subscribers"][0].keys()
+    assert {"all", "all but queued moves", "kin fk", "hand move (now)"} <= {row["op"] for row in load["latency"]}
+    assert all({"n", "ok", "refused", "p50_ms", "p99_ms", "max_ms"} <= row.keys() for row in load["latency"])
+    assert {row["process"] for row in load["memory"]} == {"router", "sim cr1", "sim ssc32", "arm", "hand", "kin", "coord"}
+    assert all(row["start_kib"] > 0 and row["end_kib"] > 0 for row in load["memory"])

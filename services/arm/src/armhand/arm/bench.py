@@ -1,6 +1,7 @@
 """`armhand bench arm`: the arm server against the CR1 simulator over a real pty at 9600 8E2.
 
-Measures (event-loop clock; simulator, server and client share one process and loop):
+Measures (monotonic clock; simulator and server share one event loop, the client has its
+own loop in another thread, as a client in another process would):
 
 - ArmState publications per second, idle and during a move, next to the most the line
   physically allows for the polls the server made meanwhile (their requests' and answers'
@@ -30,6 +31,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from armhand.arm.bench_client import ClientThread, RemoteMethods
 from armhand.arm.simulator import CR1Simulator
 
 if TYPE_CHECKING:  # the client is imported only when the bench runs: armhand-arm does not depend on it
@@ -98,6 +100,13 @@ class TimedCR1Simulator(CR1Simulator):
         self._write_times.clear()
 
 
+def _closed(client: Cell):
+    async def close() -> None:
+        client.close()
+
+    return close
+
+
 # -- the measurements ---------------------------------------------------------------------------
 
 PREFIX = "armhand-bench"
@@ -124,6 +133,12 @@ class _Bench:
     server: ArmServer
     client: Cell
     loop: asyncio.AbstractEventLoop
+    client_thread: ClientThread
+
+    @property
+    def arm(self) -> RemoteMethods:
+        """The client's arm, its methods run on the client's loop."""
+        return RemoteMethods(self.client.arm, self.client_thread)
 
     def answer_bytes(self, word: str) -> int:
         """Length (with CR) of the controller's latest answer to `word`."""
@@ -153,15 +168,17 @@ async def _bench_cell() -> AsyncIterator[_Bench]:
         server = ArmServer(node, port)
         stop = asyncio.Event()
         task = asyncio.create_task(server.run(stop))
-        client = await Cell.open(prefix=PREFIX, connect=[endpoint], multicast_scouting=False)
+        client_thread = ClientThread()
+        client = await client_thread.call(lambda: Cell.open(prefix=PREFIX, connect=[endpoint], multicast_scouting=False))
         try:
             async with asyncio.timeout(30):
                 while not server.line.connected:
                     await asyncio.sleep(0.02)
             await asyncio.sleep(0.5)
-            yield _Bench(sim, server, client, asyncio.get_running_loop())
+            yield _Bench(sim, server, client, asyncio.get_running_loop(), client_thread)
         finally:
-            client.close()
+            await client_thread.call(_closed(client))
+            client_thread.close()
             stop.set()
             await task
             node.close()
@@ -216,9 +233,7 @@ async def _latency(bench: _Bench, op: str, fields: dict, n: int, *, spread_s: fl
         if spread_s:
             await asyncio.sleep(random.uniform(0.0, spread_s))
         mark = len(bench.sim.received)
-        started = bench.loop.time()
-        await bench.client.arm.command(op, **fields)
-        replied = bench.loop.time()
+        _, started, replied = await bench.client_thread.timed(lambda: bench.client.arm.command(op, **fields))
         answer = bench.server.line.last_answer  # the command's (a poll may follow only after the reply)
         sent = _QUERY_LINES.get(op)
         since = list(bench.sim.received)[mark:]
@@ -243,7 +258,7 @@ async def _measure(idle_s: float, n: int) -> list[dict]:
                      "measured": count / seconds, "reference": limit, "unit": "1/s",
                      "note": f"line max for these polls at {framing}"})
 
-        arm = bench.client.arm
+        arm = bench.arm
         await arm.cntl(True)
         await arm.servo(True)
         await arm.jovrd(10)
@@ -301,9 +316,7 @@ async def _move_latency(bench: _Bench, n: int) -> list[dict]:
     for i in range(n):
         target = [1.0 if i % 2 == 0 else 0.0, 30.0, 100.0, 0.0, 45.0, 0.0]
         mark = len(bench.sim.received)
-        started = bench.loop.time()
-        await bench.client.arm.mvj(target)
-        replied = bench.loop.time()
+        _, started, replied = await bench.client_thread.timed(lambda: bench.client.arm.mvj(target))
         answer = bench.server.line.last_answer
         setup, move = bench.command_lines_since(mark)[-2:]
         first.append((setup.written_at - started) * 1000)
@@ -311,7 +324,7 @@ async def _move_latency(bench: _Bench, n: int) -> list[dict]:
         off.append(first[-1] + (replied - answer.received_at) * 1000)
         wire.append(framing.wire_time_s(len(setup.text) + len(move.text) + 2 + 2 * len(b"QoK\r")) * 1000)
         bench.server.poller.resume()
-        await bench.client.arm.wait_stop(timeout_s=10)
+        await bench.arm.wait_stop(timeout_s=10)
         bench.server.poller.pause()
         await asyncio.sleep(0.3)  # the poll in flight ends
     return [
@@ -341,9 +354,8 @@ async def _echo_floor(bench: _Bench, n: int) -> list[float]:
         await asyncio.sleep(0.3)  # the client learns the queryable
         times = []
         for _ in range(n + 5):
-            started = loop.time()
-            await bench.client.node.request(key, b"\x80", timeout=5.0)
-            times.append((loop.time() - started) * 1000)
+            _, started, replied = await bench.client_thread.timed(lambda: bench.client.node.request(key, b"\x80", timeout=5.0))
+            times.append((replied - started) * 1000)
         return times[5:]
     finally:
         queryable.undeclare()

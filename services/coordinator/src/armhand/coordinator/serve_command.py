@@ -9,6 +9,7 @@ from pathlib import Path
 
 from armhand.coordinator.cell_config import CellConfigError, load_cell_config
 from armhand.coordinator.service import Coordinator
+from armhand.kinematics import warmup
 from armhand.runtime import Node, run_service
 from armhand.runtime.zenoh_config import settings_from_args
 
@@ -33,6 +34,10 @@ def run(args: argparse.Namespace) -> int:
         print(f"armhand serve coord: {error}", file=sys.stderr)
         return 2
     sequences = args.sequences or (Path(settings["sequences"]) if "sequences" in settings else None)
+    # Before the session (and so the liveliness token): the planner's first IK would
+    # otherwise load the kinematics kernels (~0.6 s, more on a loaded machine) on the loop,
+    # in the middle of judging how fresh a detection is; alive means ready to plan.
+    warmup()
 
     async def main(node: Node, stop: asyncio.Event) -> None:
         await Coordinator(node, cell, sequences).run(stop)

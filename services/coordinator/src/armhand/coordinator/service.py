@@ -16,7 +16,6 @@ from armhand.coordinator.planning import ArmStart, PlannedStep, Planner
 from armhand.coordinator.runner import LEASE_CLIENT, Aborted, Runner
 from armhand.coordinator.sequences import SequenceError, load_sequence, pick_and_place
 from armhand.coordinator.vision import VisionTracker
-from armhand.kinematics import warmup
 from armhand.kinematics.motion import MotionParams
 from armhand.runtime import NoService, Node, Refused, RequestTimeout
 from armhand.schemas import decode_plain, encode
@@ -48,9 +47,6 @@ class Coordinator:
 
     async def run(self, stop: asyncio.Event) -> None:
         node, keys = self.node, self.keys
-        # The planner's first IK would load the kinematics kernels (~0.6 s, more on a loaded
-        # machine) on the loop, in the middle of judging how fresh a detection is.
-        await asyncio.to_thread(warmup)
         node.subscribe(keys.vision_objects("*"), self.vision.on_objects)
         node.subscribe(keys.arm_state, self._on_arm_state)
         node.subscribe(keys.arm_event, self._on_device_event)
