@@ -27,7 +27,6 @@ def test_kill_9_mid_sequence_stops_the_rest_and_a_restart_restores_the_cell():
         async with SimulatedCellHarness(prefix="armhand-t-kill9") as cell:
             supervisor = cell.supervisor
             for victim, stopped in STOPPED_AFTER.items():
-                await answering(cell.client.arm.jovrd, value=15)
                 await steps.ready(cell, jovrd=15)
                 accepted = await answering(cell.client.coord.run, sequence=steps.slow_sequence(f"kill {victim}"))
                 await steps.wait_moving(cell)

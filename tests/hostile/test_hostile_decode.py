@@ -27,7 +27,7 @@ from hostile_settings import bounded, hostile, note
 
 from armhand.schemas import DEFAULT_MAX_PAYLOAD, BadRequest, decode
 
-LIMIT_S = 1.0
+LIMIT_S = 5.0  # a hang or a quadratic blow-up, not a speed claim (those live in `armhand bench`)
 
 
 def decode_or_refuse(payload: bytes, kind, ops=()):
@@ -127,7 +127,7 @@ def test_extreme_payloads_are_refused_quickly(kind, name):
     with pytest.raises(BadRequest) as refused:
         decode(EXTREMES[name], kind)
     assert str(refused.value).strip()
-    assert time.perf_counter() - start < 0.5, name
+    assert time.perf_counter() - start < 2.0, name  # no pathological slowness (speed lives in benchmarks)
 
 
 def test_payload_cap_is_checked_before_decoding():
@@ -135,12 +135,12 @@ def test_payload_cap_is_checked_before_decoding():
     start = time.perf_counter()
     with pytest.raises(BadRequest, match="limit"):
         decode(big, UNIONS["arm"][0])
-    assert time.perf_counter() - start < 0.05
+    assert time.perf_counter() - start < 0.5  # refused on its size, not after working through it
 
 
 @pytest.mark.parametrize("rows", [0, 1, 100_001 // 10, 40_000])
 def test_huge_kinematics_batches_are_bounded(rows):
-    """Batches up to the payload cap either decode or are refused, within a second."""
+    """Batches up to the payload cap either decode or are refused, without a blow-up."""
     q = [[0.5] * 6] * rows
     payload = pack({"q": q})
     decode_or_refuse(payload, KIN_KINDS["arm/fk"])

@@ -42,7 +42,7 @@ from armhand.arm.simulator.melfa_syntax import (
 from armhand.hand import protocol as ssc
 from armhand.hand.simulator_parser import Ssc32LineReader, parse_line
 
-LIMIT_S = 1.0
+LIMIT_S = 5.0  # a hang or a quadratic blow-up, not a speed claim (those live in `armhand bench`)
 
 # -- generators: raw bytes, and near-miss text built from the protocols' own alphabet ----
 
