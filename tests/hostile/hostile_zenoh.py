@@ -4,12 +4,14 @@ thread (so hypothesis drives plain synchronous functions), and the one-reply che
 from __future__ import annotations
 
 import asyncio
+import contextlib
 import threading
 import time
 
 import msgspec
 import zenoh
 from hostile_settings import note
+from zenoh_helpers import connect_config
 
 from armhand.schemas import ERROR_CODES
 
@@ -86,3 +88,20 @@ def wait_reachable(session: zenoh.Session, key: str, payload: bytes) -> None:
             return
         time.sleep(0.05)
     raise TimeoutError(f"the queryable on {key} never became reachable")
+
+
+@contextlib.contextmanager
+def served(setup, endpoint: str, key: str, probe: bytes, prepare=None):
+    """`setup()` (an async context manager factory) running in a LoopThread, and a client
+    session on `endpoint` that already reaches `key`: yields (setup's value, session).
+    `prepare(service)` runs before the session opens (e.g. to instrument a simulator)."""
+    service = LoopThread(setup)
+    if prepare is not None:
+        prepare(service)
+    session = zenoh.open(connect_config(endpoint))
+    try:
+        wait_reachable(session, key, probe)
+        yield service.value, session
+    finally:
+        session.close()
+        service.close()

@@ -12,13 +12,12 @@ from __future__ import annotations
 import time
 
 import pytest
-import zenoh
 from hypothesis import given
 from hostile_payloads import UNIONS, pack, payloads
 from hostile_settings import hostile
-from hostile_zenoh import LoopThread, ask, check_one_reply, wait_reachable
+from hostile_zenoh import ask, check_one_reply, served
 from sibling_modules import sibling_module
-from zenoh_helpers import connect_config, free_port
+from zenoh_helpers import free_port
 
 from armhand.schemas import KeySpace
 
@@ -32,14 +31,9 @@ REFUSED_BEFORE_THE_WIRE = {"bad_request", "out_of_range", "unreachable", "forbid
 def arm(tmp_path_factory):
     endpoint = f"tcp/127.0.0.1:{free_port()}"
     tmp = tmp_path_factory.mktemp("hostile-arm")
-    service = LoopThread(lambda: arm_cell_module.arm_cell(tmp, endpoint, speed_factor=20.0))
-    session = zenoh.open(connect_config(endpoint))
-    try:
-        wait_reachable(session, ARM_KEYS.arm_cmd, pack({"op": "get_flag"}))
-        yield service.value, session
-    finally:
-        session.close()
-        service.close()
+    with served(lambda: arm_cell_module.arm_cell(tmp, endpoint, speed_factor=20.0), endpoint,
+                ARM_KEYS.arm_cmd, pack({"op": "get_flag"})) as served_cell:
+        yield served_cell
 
 
 def command_lines(cell) -> int:

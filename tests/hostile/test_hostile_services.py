@@ -27,7 +27,7 @@ from hypothesis import strategies as st
 from hostile_payloads import KIN_KINDS, KIN_VALID, UNIONS, pack, payloads
 from hand_cell_loader import hand_cell, hand_cell_prefix
 from hostile_settings import hostile
-from hostile_zenoh import LoopThread, ask, check_one_reply, wait_reachable
+from hostile_zenoh import LoopThread, ask, check_one_reply, served
 from zenoh_helpers import connect_config, free_port, listen_config
 
 from armhand.kinematics.service import KinematicsService
@@ -109,16 +109,15 @@ class CountingLines(collections.deque):
 def hand(tmp_path_factory):
     endpoint = f"tcp/127.0.0.1:{free_port()}"
     tmp = tmp_path_factory.mktemp("hostile-hand")
-    service = LoopThread(lambda: hand_cell(tmp, endpoint))
-    sim = service.value.sim
-    service.loop.call_soon_threadsafe(setattr, sim, "received_lines", CountingLines(sim.received_lines, maxlen=sim.received_lines.maxlen))
-    session = zenoh.open(connect_config(endpoint))
-    try:
-        wait_reachable(session, HAND_KEYS.hand_cmd, pack({"op": "get_state"}))
-        yield service.value, session
-    finally:
-        session.close()
-        service.close()
+
+    def count_moves(service) -> None:
+        sim = service.value.sim
+        service.loop.call_soon_threadsafe(setattr, sim, "received_lines",
+                                          CountingLines(sim.received_lines, maxlen=sim.received_lines.maxlen))
+
+    with served(lambda: hand_cell(tmp, endpoint), endpoint, HAND_KEYS.hand_cmd, pack({"op": "get_state"}),
+                prepare=count_moves) as served_cell:
+        yield served_cell
 
 
 HAND_KIND, HAND_OPS, HAND_VALID = UNIONS["hand"]
