@@ -257,7 +257,7 @@ def test_camera_images_are_logged_bare_or_in_a_map(tmp_path, zenoh_endpoint):
             await wait_until(lambda: publisher.matching_status.matching)
             publisher.put(tiny_png())
             await asyncio.sleep(0.25)  # past the batch: the next image does not replace this one
-            publisher.put(encode({"image_t": image_t, "media_type": "image/png", "data": tiny_png()}))
+            publisher.put(encode({"camera": "cam1", "image_t": image_t, "media_type": "image/png", "data": tiny_png()}))
             await wait_until(lambda: m.pipeline.inbox.received >= 2)
             publisher.undeclare()
         return m

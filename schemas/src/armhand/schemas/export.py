@@ -29,6 +29,7 @@ FAMILIES: dict[str, tuple[Any, ...]] = {
     "sequence": (coord.Sequence,),
     "event": (events.Event,),
     "vision_objects": (vision.VisionObjects,),
+    "vision_image": (vision.VisionImage,),
     "refusal": (Refusal,),
 }  # fmt: skip
 

@@ -69,6 +69,9 @@ class KeySpace:
     def vision_objects(self, camera: str = "*") -> str:
         return self._k("vision", camera, "objects")
 
+    def vision_image(self, camera: str = "*") -> str:
+        return self._k("vision", camera, "image")
+
     @property
     def vision_all(self) -> str:
         return self._k("vision", "**")

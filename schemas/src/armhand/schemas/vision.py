@@ -1,8 +1,9 @@
-"""Vision publications: P/vision/<camera>/objects, from a vision client."""
+"""Vision publications from a vision client: P/vision/<camera>/objects (detections) and,
+optionally, P/vision/<camera>/image (the picture, for the monitor; an extension)."""
 
 from __future__ import annotations
 
-from typing import Annotated
+from typing import Annotated, Literal
 
 import msgspec
 from msgspec import Meta
@@ -27,3 +28,19 @@ class VisionObjects(Message, kw_only=True):
     image_t: float
     """UNIX time (s) the image was taken; detections are aged from this, not from t."""
     objects: Annotated[list[VisionObject], Meta(max_length=1000)] = msgspec.field(default_factory=list)
+
+
+MediaType = Literal["image/jpeg", "image/png"]
+
+
+class VisionImage(Message, kw_only=True):
+    """P/vision/<camera>/image (extension): one encoded camera picture. The monitor also takes
+    a bare JPEG or PNG file as the payload (then the arrival time stands for `image_t`)."""
+
+    camera: str
+    image_t: float
+    """UNIX time (s) the image was taken: the same clock as VisionObjects.image_t."""
+    data: bytes
+    """The encoded picture (JPEG or PNG file bytes)."""
+    media_type: MediaType | None = None
+    """None: told from the data's first bytes."""

@@ -5,9 +5,8 @@ Objects are logged at the image's timestamp (`image_t`: when the scene looked li
 so they line up with the arm at that moment. A camera without known extrinsics is drawn
 at the world origin, and the monitor's log says so once.
 
-Images: the contract has no image message yet. The monitor accepts, on
-`P/vision/<camera>/image`, either a bare JPEG or PNG file, or a MessagePack map with
-`data` (the encoded bytes), `media_type` (optional, e.g. "image/jpeg") and `image_t`."""
+Images: `P/vision/<camera>/image` carries armhand.schemas.vision.VisionImage (the encoded
+picture, its `media_type` and `image_t`), or a bare JPEG or PNG file."""
 
 from __future__ import annotations
 
@@ -19,8 +18,8 @@ from armhand.client.monitor.blueprint import cell_blueprint
 from armhand.client.monitor.logging_sink import Note
 from armhand.client.monitor.spatial import METRES_PER_MM, rotation_to_quaternion
 from armhand.kinematics import as_transform
-from armhand.schemas import decode_plain
-from armhand.schemas.vision import VisionObjects
+from armhand.schemas import decode
+from armhand.schemas.vision import VisionImage, VisionObjects
 
 OBJECT_HALF_SIZE_M = 0.02
 _MAGIC = {b"\xff\xd8\xff": "image/jpeg", b"\x89PNG\r\n\x1a\n": "image/png"}
@@ -74,15 +73,15 @@ class VisionLogger:
         data, image_t = payload, t_received
         if media_type is None:
             try:
-                message = decode_plain(payload)
-                data = bytes(message["data"])
-                media_type = message.get("media_type") or next((k for m, k in _MAGIC.items() if data.startswith(m)), None)
-                image_t = float(message.get("image_t", message.get("t", t_received)))
-            except Exception:  # a foreign payload: say so once per camera, never die on input
+                message = decode(payload, VisionImage)
+            except ValueError as error:  # a foreign payload: say so once per camera, never die on input
                 if camera not in self._unreadable_images:
                     self._unreadable_images.add(camera)
-                    self.note("warning", f"camera {camera!r}: an image payload that is neither JPEG/PNG nor a map with 'data'", t_received)
+                    self.note("warning", f"camera {camera!r}: an image payload that is neither JPEG/PNG nor a "
+                                         f"VisionImage ({error})", t_received)
                 return
+            data, image_t = message.data, message.image_t
+            media_type = message.media_type or next((k for m, k in _MAGIC.items() if data.startswith(m)), None)
         if camera not in self._image_cameras:
             # A new camera gets a tab in the layout (this resets a layout the user changed).
             self._image_cameras.add(camera)
