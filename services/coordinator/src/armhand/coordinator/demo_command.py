@@ -63,7 +63,8 @@ async def _demo(args: argparse.Namespace) -> int:
         viewer = _viewer_args(args)
         if viewer:
             await supervisor.spawn("monitor", *viewer)
-            await asyncio.sleep(1.5)  # the monitor subscribes before the first move
+            # Its token comes after its subscriptions: then it records the first move too.
+            await supervisor.wait_alive(["monitor"], timeout=60)
         cell = Cell(await open_node(prefix=args.prefix, connect=[supervisor.endpoint], multicast_scouting=False,
                                     mode="client", name="demo"))
         await _wait_connected(cell)

@@ -114,6 +114,9 @@ async def monitor_cell(rec: rr.RecordingStream, args: argparse.Namespace, settin
         node = await Node.open(config_from_args(args), router.keys, name)
         for key in router.subscriptions():
             node.subscribe(key, inbox.put)
+        # After the subscriptions, on the same link: whoever sees P/alive/<name> (the demo,
+        # before its first move) knows this monitor already receives everything.
+        node.declare_alive(name)
         if started is not None:
             started(pipeline)
         try:
