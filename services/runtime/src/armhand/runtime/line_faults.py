@@ -34,12 +34,8 @@ class LineFaults:
         self.mute = False
         self.garbage = False
         self.truncate = False
-        self.slow_factor = 1.0
+        self.slow_factor = 1.0  # set through PtyLink.set_output_slowdown, which also paces by it
         self._random = random.Random(seed)
-
-    @property
-    def active(self) -> bool:
-        return self.mute or self.garbage or self.truncate or self.slow_factor != 1.0
 
     def outgoing(self, data: bytes) -> bytes:
         if self.mute:
@@ -64,10 +60,8 @@ class FaultSwitches:
 
     _link: _SimulatorLink
     _dropped: bool = False
-
-    async def start(self) -> str: ...  # provided by the simulator
-
-    async def stop(self) -> None: ...
+    # start() and stop() come from the simulator itself: no stubs here, so a simulator
+    # without them fails loudly instead of silently not dropping its line.
 
     @property
     def faults(self) -> list[str]:
@@ -91,7 +85,6 @@ class FaultSwitches:
             factor = 10.0 if value is None else float(value)
             if not factor >= 1.0:
                 raise UnknownFault(f"slow takes a factor >= 1 (how many times slower), got {value!r}")
-            line.slow_factor = factor
             self._link.set_output_slowdown(factor)
         else:
             raise UnknownFault(f"unknown fault {fault!r}; known: {', '.join(self.fault_kinds())}")
@@ -108,7 +101,6 @@ class FaultSwitches:
             elif kind in ("mute", "garbage", "truncate"):
                 setattr(self._link.faults, kind, False)
             elif kind == "slow":
-                self._link.faults.slow_factor = 1.0
                 self._link.set_output_slowdown(1.0)
             else:
                 await self._clear_device_fault(kind)

@@ -173,6 +173,7 @@ class PtyLink:
 
     def set_output_slowdown(self, factor: float) -> None:
         """Output `factor` times slower than the framing says (the 'slow' fault)."""
+        self.faults.slow_factor = factor
         self._output.char_time_s = self.framing.char_time_s * factor
 
     @property
