@@ -169,14 +169,18 @@ class Coordinator:
         return self._task is not None and not self._task.done()
 
     async def _execute(self, name: str, steps: list[PlannedStep]) -> None:
+        # Every way out releases the motion lease once: here after success, in
+        # _finish_aborted otherwise (also when _abort cancelled this task).
         try:
             await self.runner.run(steps)
         except Aborted as error:
             await self._finish_aborted(error.code, error.reason)
             return
-        finally:
-            if not asyncio.current_task().cancelling():
-                await self.runner.release_lease()
+        except Exception as error:  # a bug mid-sequence must still stop both devices and say why
+            self.node.log.error("sequence_failed", exc_info=True)
+            await self._finish_aborted("internal", f"{type(error).__name__}: {error}")
+            return
+        await self.runner.release_lease()
         elapsed = time.monotonic() - self._started
         self.state = CoordState(state="done", sequence=name, step=len(steps), steps=len(steps), elapsed_s=elapsed, remaining_s=0.0)
         self._emit("done", f"sequence {name!r} done in {elapsed:.2f} s", data={"elapsed_s": elapsed})
