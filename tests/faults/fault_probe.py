@@ -1,5 +1,6 @@
 """Watching a device server meet a fault: its states as they arrive (loop time), and the
-replies to one request counted (exactly one, whatever the line does)."""
+replies to one request counted (exactly one, whatever the line does) with the load test's
+counted_request."""
 
 from __future__ import annotations
 
@@ -8,11 +9,10 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
-import msgspec
-import zenoh
 
 from armhand.runtime import Node
-from armhand.schemas import decode_plain, encode
+from armhand.coordinator.counted_request import counted_request
+from armhand.schemas import encode
 
 # issue 9: every fault is seen in the state within this
 DETECTION_BUDGET_S = 1.5
@@ -50,49 +50,6 @@ def healthy(state: dict) -> bool:
 
 
 @dataclass(frozen=True)
-class Replies:
-    oks: list[dict]
-    refusals: list[dict]  # {code, message}
-
-    @property
-    def count(self) -> int:
-        return len(self.oks) + len(self.refusals)
-
-    @property
-    def codes(self) -> list[str]:
-        return ["ok"] * len(self.oks) + [r.get("code", "?") for r in self.refusals]
-
-
-async def ask_counting(node: Node, key: str, body: dict[str, Any], timeout: float = 15.0) -> Replies:
-    """One query; every reply it got, once Zenoh says the query is finished."""
-    loop = asyncio.get_running_loop()
-    oks: list[dict] = []
-    refusals: list[dict] = []
-    finished = loop.create_future()
-
-    def on_reply(reply: zenoh.Reply) -> None:  # Zenoh thread
-        if reply.ok is not None:
-            loop.call_soon_threadsafe(oks.append, decode_plain(reply.ok.payload.to_bytes()))
-        else:
-            raw = reply.err.payload.to_bytes()
-            try:
-                refusal = msgspec.msgpack.decode(raw)
-            except msgspec.DecodeError:
-                refusal = {"code": "zenoh", "message": raw.decode(errors="replace")}
-            loop.call_soon_threadsafe(refusals.append, refusal)
-
-    def on_done() -> None:  # Zenoh thread
-        loop.call_soon_threadsafe(lambda: finished.done() or finished.set_result(None))
-
-    node.session.get(key, zenoh.handlers.Callback(on_reply, on_done), payload=encode(body), timeout=timeout,
-                     consolidation=zenoh.ConsolidationMode.NONE)
-    async with asyncio.timeout(timeout + 2.0):
-        await finished
-    await asyncio.sleep(0.05)  # a reply handed over by another Zenoh thread just before the end lands too
-    return Replies(oks, refusals)
-
-
-@dataclass(frozen=True)
 class LineFault:
     value: float | None  # the slowdown for 'slow'
     says: str  # words the state's fault must contain ('' for drop: connected is false)
@@ -110,12 +67,12 @@ async def cycle_faults(sim, watch: StateWatch, node: Node, key: str, faults: dic
     for i, (name, fault) in enumerate(faults.items()):
         injected = loop.time()
         await sim.inject(name, fault.value)
-        pending = asyncio.create_task(ask_counting(node, key, pending_request(i)))
+        pending = asyncio.create_task(counted_request(node.session, key, encode(pending_request(i)), 15.0))
         detected = await watch.first(injected, faulty)
         state = next(s for at, s in watch.states if at >= injected and faulty(s))
-        replies = await pending
-        assert replies.count == 1, f"{name}: {replies.codes}"
-        assert set(replies.codes) <= fault.codes, f"{name}: the pending request got {replies.refusals or replies.oks}"
+        answer = await pending
+        assert answer.replies == 1, f"{name}: {answer.replies} replies ({answer.outcome})"
+        assert answer.outcome in fault.codes, f"{name}: the pending request got {answer.outcome}"
         if name == "drop":
             assert state["connected"] is False, state
         else:

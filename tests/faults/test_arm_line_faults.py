@@ -7,8 +7,11 @@ from __future__ import annotations
 
 import asyncio
 
-from fault_probe import DETECTION_BUDGET_S, LineFault, StateWatch, ask_counting, cycle_faults
+from fault_probe import DETECTION_BUDGET_S, LineFault, StateWatch, cycle_faults
 from sibling_modules import sibling_module
+
+from armhand.coordinator.counted_request import counted_request
+from armhand.schemas import encode
 
 arm_cell = sibling_module("arm", "arm_cell").arm_cell
 
@@ -46,8 +49,8 @@ def test_an_alarm_mid_move_stops_it_shows_in_the_state_and_reset_recovers(tmp_pa
             await cell.ready(jovrd=10)
             await cell.arm.mvj([40.0, 30.0, 100.0, 0.0, 45.0, 0.0])  # 40 deg of J1 at 10 %: seconds
             await watch.first(loop.time(), lambda s: s.get("moving"))
-            pending = asyncio.create_task(ask_counting(cell.client.node, cell.client.node.keys.arm_cmd,
-                                                       {"op": "wait_stop", "timeout_s": 30}))
+            pending = asyncio.create_task(counted_request(cell.client.node.session, cell.client.node.keys.arm_cmd,
+                                                          encode({"op": "wait_stop", "timeout_s": 30}), 35.0))
             injected = loop.time()
             await cell.sim.inject("alarm")
             detected = await watch.first(injected, lambda s: s.get("alarm") is not None)
@@ -58,8 +61,8 @@ def test_an_alarm_mid_move_stops_it_shows_in_the_state_and_reset_recovers(tmp_pa
             assert watch.latest()["alarm"]["no"] == 1010
             event = await cell.wait_event("alarm")
             assert "1010" in event["message"] and "Collision" in event["message"], event
-            replies = await pending
-            assert replies.count == 1, replies.codes
+            answer = await pending
+            assert answer.replies == 1, (answer.replies, answer.outcome)
             await cell.arm.reset()
             await watch.first(loop.time(), lambda s: s.get("alarm") is None)
             await cell.arm.mvj([0.0, 30.0, 100.0, 0.0, 45.0, 0.0])
