@@ -10,7 +10,7 @@ from pathlib import Path
 
 from zenoh_helpers import listen_config
 
-from armhand.arm.bench import TimedCR1Simulator
+from armhand.arm.bench_simulator import TimedCR1Simulator
 from armhand.arm.server import ArmServer
 from armhand.client import Cell
 from armhand.runtime import Node

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import asyncio
 import math
+from collections import deque
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
@@ -92,7 +93,11 @@ class ControllerLine:
         self._garbled_in_a_row = 0
         self._error_texts: dict[int, str] = {}
         self._log = log or EventLog("arm.line")
-        self.last_answer: Answer | None = None  # for diagnostics and benchmarks
+        self.recent_answers: deque[Answer] = deque(maxlen=8)  # for diagnostics and benchmarks
+
+    @property
+    def last_answer(self) -> Answer | None:
+        return self.recent_answers[-1] if self.recent_answers else None
 
     @property
     def connected(self) -> bool:
@@ -155,9 +160,10 @@ class ControllerLine:
             raise GarbledAnswer(f"unreadable answer to {command.body()}: {event.line!r} ({event.reason})")
         self._garbled_in_a_row = 0
         assert isinstance(event, Exchange)
-        self.last_answer = Answer(event.command, event.reply, event.result, serial, sent_at,
-                                  sent_at + self.framing.wire_time_s(len(data)), received_at)
-        return self.last_answer
+        answer = Answer(event.command, event.reply, event.result, serial, sent_at,
+                        sent_at + self.framing.wire_time_s(len(data)), received_at)
+        self.recent_answers.append(answer)
+        return answer
 
     async def ask(self, command: Command, *, poll: bool = False) -> Answer:
         """One command with the line to itself. Raises NotConnected, SerialTimeout or

@@ -174,9 +174,11 @@ def resolve_joints(target, mirror: VariableMirror, current_q: np.ndarray | None)
         except LocalProtocolError as error:
             raise Refused("bad_request", str(error)) from None
         return JointTarget(name, np.asarray(mirror.joint_values(name, current_q), dtype=float), (), name)
-    q = np.round(np.asarray(target, dtype=np.float64), 3)
-    setup = _command(SetJoints, TEMPORARY_JOINTS, q.tolist())
-    return JointTarget(TEMPORARY_JOINTS, q, (setup,), "(" + ", ".join(f"{v:.2f}" for v in q) + ")")
+    # Rounded as the 3-decimal literal the controller receives (plain floats: this is on
+    # the path of every mvj, and six numbers are quicker without numpy).
+    values = [round(float(v), 3) for v in target]
+    setup = _command(SetJoints, TEMPORARY_JOINTS, values)
+    return JointTarget(TEMPORARY_JOINTS, np.array(values), (setup,), "(" + ", ".join(f"{v:.2f}" for v in values) + ")")
 
 
 def resolve_frame(target, kind: str, mirror: VariableMirror, current: KnownPose | None,

@@ -25,79 +25,19 @@ import random
 import socket
 import statistics
 import tempfile
-from collections import deque
 from collections.abc import AsyncIterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
 from armhand.arm.bench_client import ClientThread, RemoteMethods
-from armhand.arm.simulator import CR1Simulator
+from armhand.arm.bench_simulator import ReceivedLine, TimedCR1Simulator
 
 if TYPE_CHECKING:  # the client is imported only when the bench runs: armhand-arm does not depend on it
     from armhand.arm.server import ArmServer
     from armhand.client import Cell
 
-__all__ = ["ReceivedLine", "TimedCR1Simulator", "format_rows", "main", "run_arm_bench"]
-
-
-@dataclass(frozen=True)
-class ReceivedLine:
-    text: str  # without the CR
-    written_at: float  # event-loop time the driver wrote its first byte (start of the line on the wire)
-    complete_at: float  # ... and its CR arrived at the controller (paced at the baud)
-
-
-class _LineClock:
-    """Splits a byte stream into CR-terminated lines, noting when each one began."""
-
-    def __init__(self) -> None:
-        self._partial = bytearray()
-        self._since = 0.0
-
-    def feed(self, data: bytes, now: float) -> list[tuple[str, float]]:
-        done = []
-        while data:
-            if not self._partial:
-                self._since = now
-            end = data.find(b"\r")
-            if end < 0:
-                self._partial.extend(data)
-                break
-            self._partial.extend(data[:end])
-            text = bytes(self._partial).strip(b"\n").decode("latin-1")
-            if text:
-                done.append((text, self._since))
-            self._partial.clear()
-            data = data[end + 1:]
-        return done
-
-
-class TimedCR1Simulator(CR1Simulator):
-    """The CR1 simulator, noting when each received line was written and when it arrived."""
-
-    def __init__(self, *args, **kwargs) -> None:
-        super().__init__(*args, **kwargs)
-        self.received: deque[ReceivedLine] = deque(maxlen=100_000)
-        self._written = _LineClock()
-        self._arrived = _LineClock()
-        self._write_times: deque[float] = deque()
-        self._link.input_tap = self._tap  # raw arrivals at the pty, before the baud-rate pacing
-
-    def _tap(self, data: bytes, now: float) -> None:
-        self._write_times.extend(since for _, since in self._written.feed(data, now))
-
-    def _on_data(self, data: bytes) -> None:
-        now = asyncio.get_running_loop().time()
-        for text, _ in self._arrived.feed(data, now):
-            written = self._write_times.popleft() if self._write_times else now
-            self.received.append(ReceivedLine(text, written, now))
-        super()._on_data(data)
-
-    async def stop(self) -> None:
-        await super().stop()
-        self._written, self._arrived = _LineClock(), _LineClock()  # a replug starts clean
-        self._write_times.clear()
+__all__ = ["format_rows", "main", "run_arm_bench"]
 
 
 def _closed(client: Cell):
@@ -113,6 +53,8 @@ PREFIX = "armhand-bench"
 FAR_Q = [60.0, 30.0, 100.0, 0.0, 45.0, 0.0]
 READY_Q = [0.0, 30.0, 100.0, 0.0, 45.0, 0.0]
 _POLL_WORDS = ("DSTATE", "JPOSF", "PPOSF", "ERROR")
+# Before each timed move the line and the server have been quiet this long (polling paused).
+_IDLE_BEFORE_MOVE_S = 0.3
 _QUERY_LINES = {"get_state": "1;1;DSTATE", "get_joints": "1;9;JPOSF"}  # the same lines the polls send
 
 
@@ -134,6 +76,7 @@ class _Bench:
     client: Cell
     loop: asyncio.AbstractEventLoop
     client_thread: ClientThread
+    answered: list[tuple[float, float]]  # per served query: reached the server, reply handed to Zenoh
 
     @property
     def arm(self) -> RemoteMethods:
@@ -150,6 +93,18 @@ class _Bench:
     def command_lines_since(self, mark: int) -> list[ReceivedLine]:
         return [r for r in list(self.sim.received)[mark:] if not r.text.split(";", 2)[-1].startswith(_POLL_WORDS)]
 
+    def in_server_ms(self, lines: int) -> float:
+        """The server's own time in the latest command, which sent `lines` lines, by the
+        server's clock: from the query reaching its Zenoh callback to the first line handed
+        to the port, from each answer read to the next line handed over, and from the last
+        answer read to the reply handed to Zenoh. The rest is Zenoh (one side) and the port,
+        the wire and the controller (the other)."""
+        received, replied = self.answered[-1]
+        answers = list(self.server.line.recent_answers)[-lines:]
+        spans = [answers[0].sent_at - received, replied - answers[-1].received_at]
+        spans += [later.sent_at - earlier.received_at for earlier, later in zip(answers, answers[1:], strict=False)]
+        return sum(spans) * 1000
+
 
 @contextlib.asynccontextmanager
 async def _bench_cell() -> AsyncIterator[_Bench]:
@@ -165,6 +120,8 @@ async def _bench_cell() -> AsyncIterator[_Bench]:
         await sim.start()
         endpoint = f"tcp/127.0.0.1:{_free_port()}"
         node = await Node.open(build_config(listen=[endpoint], multicast_scouting=False), KeySpace(PREFIX), "arm")
+        answered: list[tuple[float, float]] = []
+        node.answer_clock = lambda received, replied: answered.append((received, replied))
         server = ArmServer(node, port)
         stop = asyncio.Event()
         task = asyncio.create_task(server.run(stop))
@@ -175,7 +132,7 @@ async def _bench_cell() -> AsyncIterator[_Bench]:
                 while not server.line.connected:
                     await asyncio.sleep(0.02)
             await asyncio.sleep(0.5)
-            yield _Bench(sim, server, client, asyncio.get_running_loop(), client_thread)
+            yield _Bench(sim, server, client, asyncio.get_running_loop(), client_thread, answered)
         finally:
             await client_thread.call(_closed(client))
             client_thread.close()
@@ -221,6 +178,7 @@ class _Latencies:
     to_reply: list[float]  # ms, request -> reply at the client
     on_the_line: list[float]  # ms, first byte written -> the answer's CR read by the server
     off_the_line: list[float]  # ms, to_first_byte + (answer read by the server -> reply at the client)
+    in_server: list[float]  # ms, see _Bench.in_server_ms
     request_bytes: int
     answer_bytes: int
 
@@ -228,7 +186,7 @@ class _Latencies:
 async def _latency(bench: _Bench, op: str, fields: dict, n: int, *, spread_s: float = 0.0) -> _Latencies:
     """`n` commands; with `spread_s`, each after a random pause so it meets the polls at any phase.
     A query op (its line is the same as a poll's) is timed with polling paused only."""
-    result = _Latencies([], [], [], [], 0, 0)
+    result = _Latencies([], [], [], [], [], 0, 0)
     for _ in range(n):
         if spread_s:
             await asyncio.sleep(random.uniform(0.0, spread_s))
@@ -245,6 +203,7 @@ async def _latency(bench: _Bench, op: str, fields: dict, n: int, *, spread_s: fl
         if sent is not None or spread_s == 0.0:
             result.on_the_line.append((answer.received_at - line.written_at) * 1000)
             result.off_the_line.append(first + (replied - answer.received_at) * 1000)
+            result.in_server.append(bench.in_server_ms(1))
     return result
 
 
@@ -288,15 +247,15 @@ async def _measure(idle_s: float, n: int) -> list[dict]:
                  "reference": wire, "unit": "ms", "note": "the simulated line and controller (paced at the baud)"},
                 {"what": f"{op} ({sent}), line free: Zenoh + server", "n": n, **_stats(m.off_the_line),
                  "reference": 0.0, "unit": "ms", "note": "request -> first byte, plus answer read -> reply"},
+                {"what": f"{op} ({sent}), line free: in the server", "n": n, **_stats(m.in_server),
+                 "reference": 2.0, "unit": "ms", "note": "query in -> line to the port, answer read -> reply to Zenoh"},
             ]  # fmt: skip
-        floor = await _echo_floor(bench, 3 * n)
-        rows.append({"what": "Zenoh echo through the server's event loop (floor)", "n": 3 * n, **_stats(floor),
-                     "reference": 0.0, "unit": "ms", "note": "the transport both ways, no server work"})
-        move_rows = await _move_latency(bench, max(5, n // 2))
-        own = [v - statistics.median(floor) for v in move_rows[-1].pop("samples")]
-        rows += move_rows
-        rows.append({"what": "mvj, line free: the server's own share", "n": len(own), **_stats(own),
-                     "reference": 2.0, "unit": "ms", "note": "Zenoh + server minus the echo floor; goal <= 2 ms"})
+        idle = f"after {_IDLE_BEFORE_MOVE_S:g} s idle"
+        for pause, when, count in ((0.0, "back to back", 3 * n), (_IDLE_BEFORE_MOVE_S, idle, n)):
+            floor = await _echo_floor(bench, count, pause)
+            rows.append({"what": f"Zenoh echo through the server's loop, {when}", "n": count, **_stats(floor),
+                         "reference": 0.0, "unit": "ms", "note": "the transport both ways, no server work"})
+        rows += await _move_latency(bench, max(5, n // 2))
         bench.server.poller.resume()
         await asyncio.sleep(0.3)
         for op, fields, sent in ops[:1]:
@@ -308,11 +267,11 @@ async def _measure(idle_s: float, n: int) -> list[dict]:
 
 
 async def _move_latency(bench: _Bench, n: int) -> list[dict]:
-    """mvj to 6 numbers: checked (limits, duration) in a worker thread, then `EXECJAH1=(...)`
+    """mvj to 6 numbers: checked (limits, duration) on the server's loop, then `EXECJAH1=(...)`
     and `EXECMOV JAH1` back to back. Polling is paused; it runs between the moves so that
-    each one's end is seen."""
+    each one's end is seen, and the line is idle for a while before each move."""
     framing = bench.server.framing
-    first, reply, off, wire = [], [], [], []
+    first, reply, off, inside, wire = [], [], [], [], []
     for i in range(n):
         target = [1.0 if i % 2 == 0 else 0.0, 30.0, 100.0, 0.0, 45.0, 0.0]
         mark = len(bench.sim.received)
@@ -322,22 +281,27 @@ async def _move_latency(bench: _Bench, n: int) -> list[dict]:
         first.append((setup.written_at - started) * 1000)
         reply.append((replied - started) * 1000)
         off.append(first[-1] + (replied - answer.received_at) * 1000)
+        inside.append(bench.in_server_ms(2))
         wire.append(framing.wire_time_s(len(setup.text) + len(move.text) + 2 + 2 * len(b"QoK\r")) * 1000)
         bench.server.poller.resume()
         await bench.arm.wait_stop(timeout_s=10)
         bench.server.poller.pause()
-        await asyncio.sleep(0.3)  # the poll in flight ends
+        await asyncio.sleep(_IDLE_BEFORE_MOVE_S)  # the poll in flight ends
     return [
         {"what": "mvj (JAH1 + MOV JAH1), line free: request -> reply", "n": n, **_stats(reply),
          "reference": statistics.median(wire), "unit": "ms", "note": "reference: wire time of both lines and answers"},
         {"what": "mvj (JAH1 + MOV JAH1), line free: Zenoh + server", "n": n, **_stats(off),
-         "reference": 0.0, "unit": "ms", "note": "includes the limit check and the duration model", "samples": off},
+         "reference": 0.0, "unit": "ms", "note": "request -> first byte, plus last answer read -> reply"},
+        {"what": "mvj, line free: in the server", "n": n, **_stats(inside), "reference": 2.0, "unit": "ms",
+         "note": "query in -> line, answer -> next line, answer -> reply; goal <= 2 ms"},
     ]
 
 
-async def _echo_floor(bench: _Bench, n: int) -> list[float]:
-    """Round trips (ms) of an empty query answered from the server's event loop: what any
-    command pays for Zenoh and the hop onto the loop before the server does anything."""
+async def _echo_floor(bench: _Bench, n: int, pause_s: float) -> list[float]:
+    """Round trips (ms) of an empty query answered from the server's event loop, each after
+    `pause_s` of quiet: what any command pays for Zenoh and the hop onto the loop before the
+    server does anything. On this VM a round trip after a quiet spell costs more than one
+    of a quick succession (threads and vCPUs asleep), so the moves' is measured like them."""
     import zenoh
 
     loop = bench.loop
@@ -354,6 +318,7 @@ async def _echo_floor(bench: _Bench, n: int) -> list[float]:
         await asyncio.sleep(0.3)  # the client learns the queryable
         times = []
         for _ in range(n + 5):
+            await asyncio.sleep(pause_s)
             _, started, replied = await bench.client_thread.timed(lambda: bench.client.node.request(key, b"\x80", timeout=5.0))
             times.append((replied - started) * 1000)
         return times[5:]

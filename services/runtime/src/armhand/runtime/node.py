@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import asyncio
 import secrets
+import time
 from collections.abc import Awaitable, Callable
 from typing import Any
 
@@ -42,6 +43,9 @@ class Node:
         self._declared: list[Any] = []
         self._in_flight: set[asyncio.Task] = set()
         self._closed = False
+        # Benchmarks time the server's own share of a request with this: called on the loop
+        # with the monotonic times a query reached this process and its reply went to Zenoh.
+        self.answer_clock: Callable[[float, float], None] | None = None
 
     @classmethod
     async def open(cls, config: zenoh.Config, keys: KeySpace, name: str) -> Node:
@@ -147,8 +151,9 @@ class Node:
         """Declare a queryable; `handler(command)` is awaited on the event loop."""
 
         def on_query(query: zenoh.Query) -> None:  # Zenoh thread
+            received_at = time.monotonic()
             payload = query.payload.to_bytes() if query.payload is not None else None
-            if not self._call_soon(self._start_answer, query, payload, handler, kind, ops, max_bytes):
+            if not self._call_soon(self._start_answer, query, payload, handler, kind, ops, max_bytes, received_at):
                 query.reply_err(refusal("not_ready", f"{self.name} is shutting down"))
                 query.drop()
 
@@ -190,12 +195,12 @@ class Node:
         self._declared.append(queryable)
         return queryable
 
-    def _start_answer(self, query, payload, handler, kind, ops, max_bytes) -> None:
-        task = self._loop.create_task(self._answer(query, payload, handler, kind, ops, max_bytes))
+    def _start_answer(self, query, payload, handler, kind, ops, max_bytes, received_at) -> None:
+        task = self._loop.create_task(self._answer(query, payload, handler, kind, ops, max_bytes, received_at))
         self._in_flight.add(task)
         task.add_done_callback(self._in_flight.discard)
 
-    async def _answer(self, query, payload, handler, kind, ops, max_bytes) -> None:
+    async def _answer(self, query, payload, handler, kind, ops, max_bytes, received_at) -> None:
         try:
             command = decode(payload, kind, max_bytes=max_bytes, ops=ops)
             result = await handler(command)
@@ -205,6 +210,8 @@ class Node:
         except Exception as error:
             ok, body = False, self._refusal_for(error, query)
         self._send(query, ok, body)
+        if self.answer_clock is not None:
+            self.answer_clock(received_at, time.monotonic())
 
     def _refusal_for(self, error: Exception, query: zenoh.Query) -> bytes:
         if isinstance(error, BadRequest):

@@ -12,6 +12,7 @@ from armhand.arm.protocol.wire_format import (
     check_joint_name,
     check_position_expression,
     check_position_name,
+    check_vector,
     format_flags,
     format_vector,
 )
@@ -29,7 +30,7 @@ class SetPosition(Command):
 
     def __post_init__(self) -> None:
         store_normalised(self, "name", check_assignable_name(check_position_name(self.name), "position variable"))
-        store_normalised(self, "pose", tuple(float(v) for v in _checked_vector(self.pose, "pose")))
+        store_normalised(self, "pose", check_vector(self.pose, "pose"))
         if self.flag1 is not None:
             store_normalised(self, "flag1", check_flag1(self.flag1))
         super().__post_init__()
@@ -64,7 +65,7 @@ class SetJoints(Command):
 
     def __post_init__(self) -> None:
         store_normalised(self, "name", check_assignable_name(check_joint_name(self.name), "joint variable"))
-        store_normalised(self, "q", tuple(float(v) for v in _checked_vector(self.q, "q")))
+        store_normalised(self, "q", check_vector(self.q, "q"))
         super().__post_init__()
 
     def body(self) -> str:
@@ -85,8 +86,3 @@ class CopyJoints(Command):
 
     def body(self) -> str:
         return exec_statement(f"{self.name}={self.source}")
-
-
-def _checked_vector(values: Sequence[float], what: str) -> Sequence[float]:
-    format_vector(values, what)  # raises for a wrong length or a non-finite number
-    return list(values)

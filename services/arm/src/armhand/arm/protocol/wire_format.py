@@ -24,6 +24,7 @@ __all__ = [
     "check_joint_name",
     "check_position_expression",
     "check_position_name",
+    "check_vector",
     "format_flags",
     "format_number",
     "format_parameter",
@@ -122,7 +123,11 @@ def _finite(value: object, what: str) -> float:
 
 def format_number(value: object, what: str = "number") -> str:
     """Three decimals, as the toolbox sent them: `300` -> `'300.000'`."""
-    text = f"{_finite(value, what):.3f}"
+    return _three_decimals(_finite(value, what))
+
+
+def _three_decimals(number: float) -> str:
+    text = f"{number:.3f}"
     # "-0.000" would be read fine, but it makes logs and comparisons lie about the sign.
     return "0.000" if text == "-0.000" else text
 
@@ -137,15 +142,23 @@ def format_parameter(value: object, what: str, low: float, high: float) -> str:
     return format_number(number, what)
 
 
-def format_vector(values: Iterable[object], what: str, length: int = 6) -> str:
-    """`(x,y,z,a,b,c)` with three decimals each."""
+def check_vector(values: Iterable[object], what: str, length: int = 6) -> tuple[float, ...]:
+    """`length` finite numbers, as floats; refused naming the first bad element."""
     try:
-        items = list(values)  # type: ignore[arg-type]
+        items = tuple(values)  # type: ignore[arg-type]
     except TypeError:
         raise LocalProtocolError(f"{what} must be {length} numbers, got {values!r}") from None
     if len(items) != length:
         raise LocalProtocolError(f"{what} must be {length} numbers, got {len(items)}")
-    return "(" + ",".join(format_number(v, f"{what}[{i}]") for i, v in enumerate(items)) + ")"
+    # Every move passes here: floats (bool is not one) that are finite need no more checks.
+    if all(isinstance(v, float) for v in items) and all(map(math.isfinite, items)):
+        return tuple(map(float, items))
+    return tuple(_finite(v, f"{what}[{i}]") for i, v in enumerate(items))
+
+
+def format_vector(values: Iterable[object], what: str, length: int = 6) -> str:
+    """`(x,y,z,a,b,c)` with three decimals each."""
+    return "(" + ",".join(map(_three_decimals, check_vector(values, what, length))) + ")"
 
 
 def format_flags(flag1: int) -> str:

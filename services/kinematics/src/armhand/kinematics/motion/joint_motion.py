@@ -54,10 +54,10 @@ def plan_mov(q_from: ArrayLike, q_to: ArrayLike, params: MotionParams = DEFAULT_
     q_to = np.array(q_to, dtype=np.float64)
     if q_from.shape != (6,) or q_to.shape != (6,):
         raise ValueError("plan_mov needs two joint vectors of 6 angles")
-    if not (np.all(np.isfinite(q_from)) and np.all(np.isfinite(q_to))):
+    if not (np.isfinite(q_from).all() and np.isfinite(q_to).all()):
         raise ValueError("joint vectors must be finite")
     speeds = params.joint_speeds(robot.max_speed)
-    slowest_time = float(np.max(np.abs(q_to - q_from) / speeds))
+    slowest_time = float((np.abs(q_to - q_from) / speeds).max())
     # Normalised path: distance 1 covered at cruise speed 1 / slowest_time.
     if slowest_time == 0.0:
         profile = TrapezoidProfile(0.0, 1.0, params.t_acc, params.t_dec)
