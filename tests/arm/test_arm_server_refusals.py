@@ -172,3 +172,29 @@ def test_mvs_from_the_wrist_singularity_is_refused_before_the_wire(tmp_path, zen
             assert cell.command_lines_since(mark) == []
 
     run(body())
+
+
+def test_a_long_mvs_path_is_followed_in_a_worker_and_refused_before_the_wire(tmp_path, zenoh_endpoint):
+    """At SPD 20 the line through the column lasts tens of seconds: thousands of grid
+    points, more than the server follows on its event loop (the short ones above are)."""
+    import numpy as np
+
+    from armhand.arm.arm_targets import PoseTarget
+    from armhand.arm.arm_validation import INLINE_GRID_POINTS, MotionCheck
+
+    async def body():
+        async with arm_cell(tmp_path, zenoh_endpoint) as cell:
+            await cell.ready()
+            await cell.arm.spd(20)
+            server = cell.server
+            target = [-300.0, 300.0, 420.0, 180.0, 5.0, 180.0]
+            check = MotionCheck(server.robot, server.model.settings, server.model.q)
+            motion = check.plan_linear(PoseTarget("PAH1", np.array(target), None, (), "target"))
+            assert check.grid_points(motion) > INLINE_GRID_POINTS
+            mark = cell.mark()
+            error = await refused(cell.arm.mvs(target))
+            assert error.code == "unreachable" and "path leaves the workspace" in error.message
+            await asyncio.sleep(0.3)
+            assert cell.command_lines_since(mark) == []
+
+    run(body())

@@ -29,7 +29,7 @@ from armhand.arm.arm_targets import (
     resolve_pose,
     resolve_relative,
 )
-from armhand.arm.arm_validation import MotionCheck, MotionPlan
+from armhand.arm.arm_validation import INLINE_GRID_POINTS, MotionCheck, MotionPlan
 from armhand.arm.protocol import ArcMove, Command, Move, MoveLinear, Stop
 from armhand.kinematics import RV2A
 from armhand.runtime import Refused
@@ -131,7 +131,7 @@ class ArmMotions:
     async def _prepare(self, command: msg.ArmMotion, op: str, start_q: np.ndarray) -> PreparedMove:
         """Resolve on the event loop (it reads the mirror). Joint moves and MOV (a limit
         check, one IK: tens of microseconds) are checked right here; MVS and arcs follow
-        their path through IK, milliseconds for a long path, in a worker thread."""
+        their path through IK: here for a short path, in a worker thread for a long one."""
         settings = self.model.settings
         check = MotionCheck(self.robot, settings, start_q)
         kind = type(command)
@@ -146,24 +146,30 @@ class ArmMotions:
             if kind is msg.Mov:
                 plan = check.pose_move(pose)
                 return PreparedMove(pose.setup, Move(pose.expression), plan, pose.label, start_q, settings)
-            plan = await asyncio.to_thread(check.linear_move, pose, op)
+            plan = await _follow(check, check.plan_linear(pose, op), op)
             return PreparedMove(pose.setup, MoveLinear(pose.expression), plan, pose.label, start_q, settings)
         if kind is msg.Mvt:
             pose = resolve_relative(command.target, self.mirror, start, settings)
             if command.straight:
-                plan = await asyncio.to_thread(check.linear_move, pose, op)
+                plan = await _follow(check, check.plan_linear(pose, op), op)
                 return PreparedMove(pose.setup, MoveLinear(pose.expression), plan, pose.label, start_q, settings)
             plan = check.pose_move(pose)
             return PreparedMove(pose.setup, Move(pose.expression), plan, pose.label, start_q, settings)
         if kind in (msg.Mvr, msg.Mvr2, msg.Mvr3, msg.Mvc):
             poses = [resolve_pose(target, None, temporary, self.mirror, start, settings, what=f"targets[{i}]")
                      for i, (target, temporary) in enumerate(zip(command.targets, TEMPORARY_POSITIONS, strict=True))]
-            plan = await asyncio.to_thread(check.arc_move, op, poses)
+            plan = await _follow(check, check.plan_arc(op, poses), op)
             setup = tuple(line for pose in poses for line in pose.setup)
             statement = ArcMove(op.upper(), *(pose.expression for pose in poses))
             return PreparedMove(setup, statement, plan, f"{op.upper()} " + ", ".join(p.label for p in poses),
                                 start_q, settings)
         raise Refused("bad_request", f"{op} is not a motion op")
+
+
+async def _follow(check: MotionCheck, motion, op: str) -> MotionPlan:
+    if check.grid_points(motion) <= INLINE_GRID_POINTS:
+        return check.follow(motion, op)  # under 2 ms: less than the hop to a thread costs the reply
+    return await asyncio.to_thread(check.follow, motion, op)
 
 
 def _start_at(command: msg.ArmMotion) -> float | None:

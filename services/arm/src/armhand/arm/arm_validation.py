@@ -8,8 +8,9 @@ wrist singularity is refused here instead of raising an alarm on the controller.
 duration comes from the same motion-time model the simulator runs (armhand.kinematics.motion).
 
 Pure computation on copies of the server's state. Joint moves and MOV cost tens of
-microseconds; following a path costs up to a few milliseconds, so the server runs
-`linear_move` and `arc_move` in a worker thread and the event loop never waits for them."""
+microseconds; following a path costs about a millisecond plus a few microseconds per grid
+point, so the server follows long paths (`grid_points` above `INLINE_GRID_POINTS`) in a
+worker thread, and short ones where it is, sparing the reply the thread hop."""
 
 from __future__ import annotations
 
@@ -23,7 +24,7 @@ from armhand.arm.arm_targets import PoseTarget, describe_pose, posture
 from armhand.kinematics import RV2A, plan_arc, plan_mov, plan_mvs, track_joints, xyzabc_to_matrix
 from armhand.runtime import Refused
 
-__all__ = ["MotionCheck", "MotionPlan"]
+__all__ = ["INLINE_GRID_POINTS", "MotionCheck", "MotionPlan"]
 
 # The controller follows Cartesian paths in fine steps; 4 ms keeps a grid point within
 # a millimetre at any speed this arm reaches, capped so a long path stays cheap.
@@ -32,6 +33,9 @@ _MAX_GRID_POINTS = 5000
 # A posture-keeping IK solution that jumps this much between two grid points is a wrist
 # flip through a singularity: the arm cannot follow it (the simulator uses the same rule).
 _MAX_JUMP_DEG = 30.0
+# Paths up to this many grid points (about a second of motion) cost the event loop under
+# 2 ms to follow here; longer ones go to a worker thread.
+INLINE_GRID_POINTS = 250
 
 
 @dataclass(frozen=True)
@@ -98,6 +102,14 @@ class MotionCheck:
 
     def linear_move(self, target: PoseTarget, op: str = "mvs") -> MotionPlan:
         """MVS: a straight line in the current posture."""
+        return self.follow(self.plan_linear(target, op), op)
+
+    def arc_move(self, kind: str, targets: list[PoseTarget]) -> MotionPlan:
+        """MVR / MVR2 / MVR3 / MVC through three poses (with the approach line to P1 if needed)."""
+        return self.follow(self.plan_arc(kind, targets), kind)
+
+    def plan_linear(self, target: PoseTarget, op: str = "mvs"):
+        """The MVS motion, after checking its end in the current posture (follow it next)."""
         keep = int(self.robot.flag(self.q_start))
         if target.flag is not None and target.flag != keep:
             raise Refused("unreachable", f"{op} keeps the current posture {posture(keep)} but {target.label} asks for "
@@ -106,24 +118,28 @@ class MotionCheck:
         if math.isnan(solutions[keep, 0]):
             raise Refused("unreachable", f"{target.label} is out of reach in the current posture {posture(keep)}"
                                          f"{self._frames_note()}; postures that reach it: {self._reachable_postures(solutions)}")
-        motion = plan_mvs(self._start_pose(), xyzabc_to_matrix(target.xyzabc), self.params, robot=self.robot)
-        return self._follow(motion, op)
+        return plan_mvs(self._start_pose(), xyzabc_to_matrix(target.xyzabc), self.params, robot=self.robot)
 
-    def arc_move(self, kind: str, targets: list[PoseTarget]) -> MotionPlan:
-        """MVR / MVR2 / MVR3 / MVC through three poses (with the approach line to P1 if needed)."""
+    def plan_arc(self, kind: str, targets: list[PoseTarget]):
+        """The arc's motion (follow it next)."""
         try:
-            motion = plan_arc(kind, self._start_pose(), *(xyzabc_to_matrix(t.xyzabc) for t in targets),
-                              self.params, robot=self.robot)
+            return plan_arc(kind, self._start_pose(), *(xyzabc_to_matrix(t.xyzabc) for t in targets),
+                            self.params, robot=self.robot)
         except ValueError as error:
             raise Refused("bad_request", f"{kind} through {', '.join(t.label for t in targets)}: {error}") from None
-        return self._follow(motion, kind)
 
-    def _follow(self, motion, op: str) -> MotionPlan:
+    @staticmethod
+    def grid_points(motion) -> int:
+        """How many poses `follow` samples along `motion`."""
+        return min(_MAX_GRID_POINTS, max(2, math.ceil(float(motion.duration) / _GRID_STEP_S) + 1))
+
+    def follow(self, motion, op: str) -> MotionPlan:
+        """`motion` followed through IK in the start posture, on a fine time grid: refused
+        where it leaves the workspace or a limit, or flips the wrist."""
         duration = float(motion.duration)
         if duration == 0.0:
             return MotionPlan(0.0, self.q_start.copy())
-        points = min(_MAX_GRID_POINTS, max(2, math.ceil(duration / _GRID_STEP_S) + 1))
-        times = np.linspace(0.0, duration, points)
+        times = np.linspace(0.0, duration, self.grid_points(motion))
         track = track_joints(motion, times, self.q_start, robot=self.robot, tool=self.tool, base=self.base)
         keep = posture(track.flag)
         if track.first_invalid is not None:

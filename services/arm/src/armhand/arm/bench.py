@@ -267,20 +267,34 @@ async def _measure(idle_s: float, n: int) -> list[dict]:
 
 
 async def _move_latency(bench: _Bench, n: int) -> list[dict]:
-    """mvj to 6 numbers: checked (limits, duration) on the server's loop, then `EXECJAH1=(...)`
-    and `EXECMOV JAH1` back to back. Polling is paused; it runs between the moves so that
+    """Moves of each kind to a literal target, so each one is a temporary variable and the
+    statement back to back: mvj (checked against the limits, duration from the model, on the
+    server's loop), mov to a pose (IK in every posture, on the loop), mvs (the line followed
+    through IK, in a worker thread). Polling is paused; it runs between the moves so that
     each one's end is seen, and the line is idle for a while before each move."""
+    pose = (await bench.arm.get_position())["pose"]
+    near = [pose[0] + 10.0, *pose[1:]]  # 10 mm along X and back, in the same posture
+    kinds = (
+        ("mvj", "JAH1 + MOV JAH1", lambda i: {"target": [1.0 if i % 2 == 0 else 0.0, *READY_Q[1:]]}),
+        ("mov", "PAH1 + MOV PAH1", lambda i: {"target": near if i % 2 == 0 else pose}),
+        ("mvs", "PAH1 + MVS PAH1", lambda i: {"target": near if i % 2 == 0 else pose}),
+    )
+    rows = []
+    for op, lines, fields in kinds:
+        rows += await _move_rows(bench, op, lines, fields, n)
+    return rows
+
+
+async def _move_rows(bench: _Bench, op: str, lines: str, fields, n: int) -> list[dict]:
     framing = bench.server.framing
-    first, reply, off, inside, wire = [], [], [], [], []
+    reply, off, inside, wire = [], [], [], []
     for i in range(n):
-        target = [1.0 if i % 2 == 0 else 0.0, 30.0, 100.0, 0.0, 45.0, 0.0]
         mark = len(bench.sim.received)
-        _, started, replied = await bench.client_thread.timed(lambda: bench.client.arm.mvj(target))
+        _, started, replied = await bench.client_thread.timed(lambda: bench.client.arm.command(op, **fields(i)))
         answer = bench.server.line.last_answer
         setup, move = bench.command_lines_since(mark)[-2:]
-        first.append((setup.written_at - started) * 1000)
         reply.append((replied - started) * 1000)
-        off.append(first[-1] + (replied - answer.received_at) * 1000)
+        off.append((setup.written_at - started + replied - answer.received_at) * 1000)
         inside.append(bench.in_server_ms(2))
         wire.append(framing.wire_time_s(len(setup.text) + len(move.text) + 2 + 2 * len(b"QoK\r")) * 1000)
         bench.server.poller.resume()
@@ -288,11 +302,11 @@ async def _move_latency(bench: _Bench, n: int) -> list[dict]:
         bench.server.poller.pause()
         await asyncio.sleep(_IDLE_BEFORE_MOVE_S)  # the poll in flight ends
     return [
-        {"what": "mvj (JAH1 + MOV JAH1), line free: request -> reply", "n": n, **_stats(reply),
+        {"what": f"{op} ({lines}), line free: request -> reply", "n": n, **_stats(reply),
          "reference": statistics.median(wire), "unit": "ms", "note": "reference: wire time of both lines and answers"},
-        {"what": "mvj (JAH1 + MOV JAH1), line free: Zenoh + server", "n": n, **_stats(off),
+        {"what": f"{op} ({lines}), line free: Zenoh + server", "n": n, **_stats(off),
          "reference": 0.0, "unit": "ms", "note": "request -> first byte, plus last answer read -> reply"},
-        {"what": "mvj, line free: in the server", "n": n, **_stats(inside), "reference": 2.0, "unit": "ms",
+        {"what": f"{op}, line free: in the server", "n": n, **_stats(inside), "reference": 2.0, "unit": "ms",
          "note": "query in -> line, answer -> next line, answer -> reply; goal <= 2 ms"},
     ]
 

@@ -92,3 +92,8 @@ def warmup() -> None:
     arm.ik(np.stack([matrix_to_xyzabc(T)] * 2))
     arm.ik_best(T, q)
     arm.ik_best(np.stack([T] * 2), q)
+    # The quaternion kernels, through the path check every MVS and arc gets.
+    T_end = T.copy()
+    T_end[0, 3] += 10.0
+    motion = plan_mvs(T, T_end)
+    track_joints(motion, np.linspace(0.0, motion.duration, 3), q)
