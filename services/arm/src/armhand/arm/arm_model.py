@@ -34,11 +34,25 @@ class ArmSettings:
     base: Vector6 = ZERO_POSE
 
     def motion_params(self) -> MotionParams:
-        # Once per settings object (they are immutable): every move asks for them.
-        cached = self.__dict__.get("_motion_params")
+        return self._once("_motion_params", lambda: MotionParams(spd=self.spd, ovrd=self.ovrd, jovrd=self.jovrd,
+                                                                 acc=self.accel[0], dec=self.accel[1]))
+
+    @property
+    def tool_array(self) -> np.ndarray:
+        """TOOL as a read-only array (shared: do not write)."""
+        return self._once("_tool_array", lambda: _frozen(self.tool))
+
+    @property
+    def base_array(self) -> np.ndarray:
+        """BASE as a read-only array (shared: do not write)."""
+        return self._once("_base_array", lambda: _frozen(self.base))
+
+    def _once(self, name: str, make):
+        # Once per settings object (they are immutable): every move and state asks for these.
+        cached = self.__dict__.get(name)
         if cached is None:
-            cached = MotionParams(spd=self.spd, ovrd=self.ovrd, jovrd=self.jovrd, acc=self.accel[0], dec=self.accel[1])
-            object.__setattr__(self, "_motion_params", cached)
+            cached = make()
+            object.__setattr__(self, name, cached)
         return cached
 
 
@@ -68,7 +82,7 @@ class ArmModel:
         q = self.q if q is None else q
         if q is None:
             return None
-        T, flag = self.robot.fk(q, tool=np.array(self.settings.tool), base=np.array(self.settings.base))
+        T, flag = self.robot.fk(q, tool=self.settings.tool_array, base=self.settings.base_array)
         return matrix_to_xyzabc(T), int(flag)
 
     def to_state(self, *, connected: bool, moving: bool, fault: str | None = None) -> msg.ArmState:
@@ -87,6 +101,12 @@ class ArmModel:
             tool=list(s.tool), base=list(s.base),
             alarm=self.alarm, fault=fault,
         )  # fmt: skip
+
+
+def _frozen(values) -> np.ndarray:
+    array = np.array(values, dtype=np.float64)
+    array.setflags(write=False)
+    return array
 
 
 def _vector(values) -> Vector6:

@@ -31,7 +31,7 @@ from armhand.arm.arm_targets import (
 )
 from armhand.arm.arm_validation import INLINE_GRID_POINTS, MotionCheck, MotionPlan
 from armhand.arm.protocol import ArcMove, Command, Move, MoveLinear, Stop
-from armhand.kinematics import RV2A
+from armhand.kinematics import RV2A, matrix_to_xyzabc
 from armhand.runtime import Refused
 from armhand.runtime.sync_start import check_start_at
 from armhand.schemas import arm as msg
@@ -139,8 +139,8 @@ class ArmMotions:
             target = resolve_joints(command.target, self.mirror, start_q)
             plan = check.joint_move(target.q, target.label)
             return PreparedMove(target.setup, Move(target.expression), plan, target.label, start_q, settings)
-        posed = self.model.pose_and_flag(start_q)  # P_CURR where the move starts
-        start = KnownPose(posed[0], posed[1])
+        T, flag = check.start  # P_CURR where the move starts
+        start = KnownPose(matrix_to_xyzabc(T), flag)
         if kind in (msg.Mov, msg.Mvs):
             pose = resolve_pose(command.target, command.flag, TEMPORARY_POSITIONS[0], self.mirror, start, settings)
             if kind is msg.Mov:

@@ -78,7 +78,7 @@ class VariableMirror:
             if current is None:
                 raise Refused("not_ready", "the current pose is not known yet (no joint report from the controller)")
             return current
-        system = {"P_NTOOL": _ZERO, "P_NBASE": _ZERO, "P_TOOL": np.array(settings.tool), "P_BASE": np.array(settings.base)}
+        system = {"P_NTOOL": _ZERO, "P_NBASE": _ZERO, "P_TOOL": settings.tool_array, "P_BASE": settings.base_array}
         if name in system:
             return KnownPose(system[name], None)
         known = self.positions.get(name)

@@ -14,6 +14,7 @@ worker thread, and short ones where it is, sparing the reply the thread hop."""
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -51,8 +52,8 @@ class MotionCheck:
         self.robot = robot
         self.settings = settings
         self.params = settings.motion_params()
-        self.tool = np.array(settings.tool)
-        self.base = np.array(settings.base)
+        self.tool = settings.tool_array
+        self.base = settings.base_array
         self.q_start = np.asarray(q_start, dtype=np.float64)
 
     # -- helpers ----------------------------------------------------------------------------
@@ -65,9 +66,13 @@ class MotionCheck:
             parts.append(f"BASE {describe_pose(self.base)}")
         return (" with " + " and ".join(parts)) if parts else ""
 
+    @functools.cached_property
+    def start(self) -> tuple[np.ndarray, int]:
+        """Tool pose (4x4) in the world and FL1 where the move starts (one FK for the whole check)."""
+        return self.robot.fk(self.q_start, tool=self.tool, base=self.base)
+
     def _start_pose(self) -> np.ndarray:
-        T, _ = self.robot.fk(self.q_start, tool=self.tool, base=self.base)
-        return T
+        return self.start[0]
 
     def _reachable_postures(self, solutions: np.ndarray) -> str:
         rows = [posture(f) for f in range(8) if not math.isnan(solutions[f, 0])]
@@ -110,7 +115,7 @@ class MotionCheck:
 
     def plan_linear(self, target: PoseTarget, op: str = "mvs"):
         """The MVS motion, after checking its end in the current posture (follow it next)."""
-        keep = int(self.robot.flag(self.q_start))
+        keep = self.start[1]
         if target.flag is not None and target.flag != keep:
             raise Refused("unreachable", f"{op} keeps the current posture {posture(keep)} but {target.label} asks for "
                                          f"{posture(target.flag)}; change posture with mov first")

@@ -44,18 +44,24 @@ def matrices_to_quaternions(R, out):
 
 
 @njit(cache=True, error_model="numpy")
+def rotation_into(q, R):
+    """One unit quaternion (4,) -> its rotation written into R (3, 3) (or a 4x4's top left)."""
+    w, x, y, z = q[0], q[1], q[2], q[3]
+    R[0, 0] = 1 - 2 * (y * y + z * z)
+    R[0, 1] = 2 * (x * y - w * z)
+    R[0, 2] = 2 * (x * z + w * y)
+    R[1, 0] = 2 * (x * y + w * z)
+    R[1, 1] = 1 - 2 * (x * x + z * z)
+    R[1, 2] = 2 * (y * z - w * x)
+    R[2, 0] = 2 * (x * z - w * y)
+    R[2, 1] = 2 * (y * z + w * x)
+    R[2, 2] = 1 - 2 * (x * x + y * y)
+
+
+@njit(cache=True, error_model="numpy")
 def quaternions_to_matrices(q, out):
     for i in range(q.shape[0]):
-        w, x, y, z = q[i, 0], q[i, 1], q[i, 2], q[i, 3]
-        out[i, 0, 0] = 1 - 2 * (y * y + z * z)
-        out[i, 0, 1] = 2 * (x * y - w * z)
-        out[i, 0, 2] = 2 * (x * z + w * y)
-        out[i, 1, 0] = 2 * (x * y + w * z)
-        out[i, 1, 1] = 1 - 2 * (x * x + z * z)
-        out[i, 1, 2] = 2 * (y * z - w * x)
-        out[i, 2, 0] = 2 * (x * z - w * y)
-        out[i, 2, 1] = 2 * (y * z + w * x)
-        out[i, 2, 2] = 1 - 2 * (x * x + y * y)
+        rotation_into(q[i], out[i])
 
 
 @njit(cache=True, error_model="numpy")
@@ -75,22 +81,26 @@ def quaternion_angles(q0, q1, out):
 
 
 @njit(cache=True, error_model="numpy")
+def slerp_into(q0, q1, t, out):
+    """One slerp (4,) at `t`: rotation about one fixed axis at a constant rate, the short way round."""
+    dot = q0[0] * q1[0] + q0[1] * q1[1] + q0[2] * q1[2] + q0[3] * q1[3]
+    sign = -1.0 if dot < 0.0 else 1.0
+    half_angle = math.acos(min(1.0, abs(dot)))
+    sin_half = math.sin(half_angle)
+    if sin_half < 1e-9:
+        w0, w1 = 1.0 - t, t
+    else:
+        w0, w1 = math.sin((1.0 - t) * half_angle) / sin_half, math.sin(t * half_angle) / sin_half
+    norm = 0.0
+    for k in range(4):
+        out[k] = w0 * q0[k] + w1 * sign * q1[k]
+        norm += out[k] * out[k]
+    norm = math.sqrt(norm)
+    for k in range(4):
+        out[k] /= norm
+
+
+@njit(cache=True, error_model="numpy")
 def slerps(q0, q1, s, out):
-    """Rotation about one fixed axis at a constant rate, the short way round."""
     for i in range(q0.shape[0]):
-        dot = q0[i, 0] * q1[i, 0] + q0[i, 1] * q1[i, 1] + q0[i, 2] * q1[i, 2] + q0[i, 3] * q1[i, 3]
-        sign = -1.0 if dot < 0.0 else 1.0
-        half_angle = math.acos(min(1.0, abs(dot)))
-        sin_half = math.sin(half_angle)
-        t = s[i]
-        if sin_half < 1e-9:
-            w0, w1 = 1.0 - t, t
-        else:
-            w0, w1 = math.sin((1.0 - t) * half_angle) / sin_half, math.sin(t * half_angle) / sin_half
-        norm = 0.0
-        for k in range(4):
-            out[i, k] = w0 * q0[i, k] + w1 * sign * q1[i, k]
-            norm += out[i, k] * out[i, k]
-        norm = math.sqrt(norm)
-        for k in range(4):
-            out[i, k] /= norm
+        slerp_into(q0[i], q1[i], s[i], out[i])

@@ -127,6 +127,12 @@ def as_transform(pose: ArrayLike, *, what: str = "pose") -> FloatArray:
     ``[0, 0, 0, 1]``.
     """
     arr = np.asarray(pose, dtype=np.float64)
+    if arr.shape == (4, 4):  # one transform, the common case: checked without broadcasting
+        if not (arr[3, 0] == 0.0 and arr[3, 1] == 0.0 and arr[3, 2] == 0.0 and arr[3, 3] == 1.0):
+            raise ValueError(f"{what}: the bottom row of a homogeneous transform must be [0, 0, 0, 1]")
+        if not np.isfinite(arr).all():
+            raise ValueError(f"{what}: contains NaN or infinity")
+        return arr
     if arr.shape[-1:] == (6,) and not (arr.ndim >= 2 and arr.shape[-2:] == (4, 4)):
         matrix = xyzabc_to_matrix(arr)
     elif arr.ndim >= 2 and arr.shape[-2:] == (4, 4):

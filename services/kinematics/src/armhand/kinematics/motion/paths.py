@@ -13,6 +13,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ..rotations import matrix_to_quaternion, quaternion_angle, quaternion_to_matrix, slerp
+from ._motion_kernels import line_poses
 
 FloatArray = NDArray[np.float64]
 
@@ -35,6 +36,9 @@ class OrientationKeys:
 
     def max_rate(self) -> float:
         """Largest d(angle)/ds over the segments, rad per unit s."""
+        if len(self.s) == 2:  # one segment (every MVS): the same rule in scalars
+            width, angle = float(self.s[1] - self.s[0]), float(self.angles[0])
+            return angle / width if width > 0 else (math.inf if angle > 0 else 0.0)
         widths = np.diff(self.s)
         angles = self.angles
         rates = np.where(widths > 0, angles / np.where(widths > 0, widths, 1.0), np.where(angles > 0, np.inf, 0.0))
@@ -66,11 +70,21 @@ class LinePath:
 
     @property
     def length(self) -> float:
-        return float(np.linalg.norm(self.end[:3, 3] - self.start[:3, 3]))
+        step = self.end[:3, 3] - self.start[:3, 3]
+        return math.sqrt(float(step @ step))  # what np.linalg.norm computes, without its dispatch
 
     def position(self, s: ArrayLike) -> FloatArray:
         s = np.clip(np.asarray(s, dtype=np.float64), 0.0, 1.0)[..., None]
         return self.start[:3, 3] + s * (self.end[:3, 3] - self.start[:3, 3])
+
+    def poses(self, s: ArrayLike) -> FloatArray:
+        """Tool poses (..., 4, 4) at path parameter(s) s, in one compiled pass."""
+        s = np.asarray(s, dtype=np.float64)
+        out = np.empty(s.shape + (4, 4))
+        keys = self.orientation.quaternions
+        line_poses(self.start[:3, 3].copy(), self.end[:3, 3].copy(), keys[0], keys[-1],
+                   np.ascontiguousarray(s).reshape(-1), out.reshape(-1, 4, 4))
+        return out
 
 
 @dataclass(frozen=True)
@@ -96,6 +110,8 @@ class ArcPath:
 
 def pose_at(path: LinePath | ArcPath, s: ArrayLike) -> FloatArray:
     """Tool pose(s) (..., 4, 4) at path parameter(s) s."""
+    if isinstance(path, LinePath) and len(path.orientation.s) == 2:  # every MVS: the compiled pass
+        return path.poses(s)
     s = np.asarray(s, dtype=np.float64)
     T = np.zeros(s.shape + (4, 4))
     T[..., :3, :3] = path.orientation.at(s)

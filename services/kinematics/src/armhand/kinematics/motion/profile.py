@@ -8,6 +8,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ._motion_kernels import trapezoid_positions
+
 
 @dataclass(frozen=True)
 class TrapezoidProfile:
@@ -57,18 +59,10 @@ class TrapezoidProfile:
     def position(self, t: ArrayLike) -> NDArray[np.float64] | float:
         """Distance travelled at time(s) t (s from the start), clamped to [0, distance]."""
         t_arr = np.asarray(t, dtype=np.float64)
-        if self.distance == 0.0:
-            out = np.zeros_like(t_arr)
-        else:
-            peak, t1, t2, total = self.peak_speed, self.ramp_up, self.cruise, self.duration
-            up = 0.5 * peak / t1 * t_arr**2 if t1 > 0 else np.zeros_like(t_arr)
-            cruise = 0.5 * peak * t1 + peak * (t_arr - t1)
-            remaining = np.maximum(total - t_arr, 0.0)
-            t3 = self.ramp_down
-            down = self.distance - (0.5 * peak / t3 * remaining**2 if t3 > 0 else 0.0)
-            out = np.where(t_arr <= 0, 0.0, np.where(t_arr < t1, up, np.where(t_arr < t1 + t2, cruise, down)))
-            out = np.clip(np.where(t_arr >= total, self.distance, out), 0.0, self.distance)
-        return float(out) if np.ndim(t) == 0 else out
+        out = np.empty(t_arr.shape)
+        trapezoid_positions(np.ascontiguousarray(t_arr).reshape(-1), out.reshape(-1), self.distance,
+                            self.peak_speed, self.ramp_up, self.cruise, self.ramp_down, self.duration)
+        return float(out) if out.ndim == 0 else out
 
     def velocity(self, t: ArrayLike) -> NDArray[np.float64] | float:
         """Speed at time(s) t."""

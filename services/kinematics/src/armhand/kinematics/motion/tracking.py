@@ -8,6 +8,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ..arm import default_rv2a
+from ._motion_kernels import keep_posture
 
 FloatArray = NDArray[np.float64]
 
@@ -47,21 +48,11 @@ def track_joints(motion, t: ArrayLike, q_start: ArrayLike, robot=None, tool=None
     q_start = np.asarray(q_start, dtype=np.float64)
     flag = int(robot.flag(q_start))
     poses = motion.sample(t).reshape(-1, 4, 4)
-    q = robot.ik(poses, tool=tool, base=base)[:, flag, :].copy()
+    solutions = robot.ik(poses, tool=tool, base=base)
     lower, upper = robot.lower, robot.upper
-    multi_turn = (upper - lower) > 360.0
-    bad = np.isnan(q[:, 0])
-    if np.any(multi_turn):
-        # Continue multi-turn joints from q_start: unwrap the sequence starting at q_start.
-        first_bad = int(np.argmax(bad)) if np.any(bad) else len(t)
-        seq = np.vstack([q_start[None, :], q[:first_bad]])
-        unwrapped = np.unwrap(seq[:, multi_turn], period=360.0, axis=0)[1:]
-        q[:first_bad, multi_turn] = unwrapped
-        outside = np.any((unwrapped < lower[multi_turn] - 1e-9) | (unwrapped > upper[multi_turn] + 1e-9), axis=1)
-        bad[:first_bad] |= outside
-    first_invalid = int(np.argmax(bad)) if np.any(bad) else None
+    q = np.empty((len(t), 6))
+    first = keep_posture(np.ascontiguousarray(solutions), flag, np.ascontiguousarray(q_start),
+                         (upper - lower) > 360.0, lower, upper, q)
     valid = np.ones(len(t), dtype=bool)
-    if first_invalid is not None:
-        valid[first_invalid:] = False
-        q[first_invalid:] = np.nan
-    return JointTrack(t, q, valid, flag, first_invalid)
+    valid[first:] = False
+    return JointTrack(t, q, valid, flag, None if first == len(t) else int(first))
