@@ -15,8 +15,10 @@ from armhand.kinematics import (
     plan_mov,
     plan_mvs,
     track_joints,
+    matrix_to_xyzabc,
     xyzabc_to_matrix,
 )
+from armhand.kinematics.motion import MAX_JUMP_DEG, path_times
 
 HOME = np.array([0.0, 0.0, 90.0, 0.0, 0.0, 0.0])
 
@@ -226,6 +228,33 @@ def test_track_joints_stops_where_the_path_leaves_the_workspace(arm):
     assert track.first_invalid is not None and 0 < track.first_invalid < 199
     assert np.isnan(track.q[track.first_invalid:]).all() and track.valid[: track.first_invalid].all()
     assert 0 < track.first_invalid_time < m.duration
+
+
+def test_track_joints_finds_the_first_wrist_flip_as_the_step_rule_does(arm):
+    """first_jump: the first sample a joint reaches by more than MAX_JUMP_DEG from the one
+    before (from q_start for the first step), checked against that rule in numpy on lines
+    from poses near and away from the wrist singularity."""
+    rng = np.random.default_rng(11)
+    flips = 0
+    for i in range(300):
+        q0 = rng.uniform(arm.lower * 0.8, arm.upper * 0.8)
+        if i % 3 == 0:
+            q0[4] = rng.uniform(-3, 3)  # J5 near 0
+        T0, _ = arm.fk(q0)
+        target = matrix_to_xyzabc(T0) + np.concatenate([rng.normal(0, 60, 3), rng.normal(0, 20, 3)])
+        m = plan_mvs(T0, xyzabc_to_matrix(target), MotionParams(spd=200), arm)
+        t = path_times(m.duration, 5000)
+        track = track_joints(m, t, q0, arm)
+        if track.first_invalid is not None:
+            continue
+        joints = track.q.copy()
+        joints[0] = q0
+        steps = np.max(np.abs(np.diff(joints, axis=0)), axis=1)
+        expected = int(np.argmax(steps > MAX_JUMP_DEG)) + 1 if np.any(steps > MAX_JUMP_DEG) else None
+        assert track.first_jump == expected
+        flips += expected is not None
+    assert flips > 0  # the sample did include wrist flips
+    assert len(path_times(1.0, 5000)) == 251 and len(path_times(100.0, 5000)) == 5000
 
 
 def test_track_joints_continues_j6_beyond_180(arm):

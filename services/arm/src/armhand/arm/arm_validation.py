@@ -23,17 +23,14 @@ import numpy as np
 from armhand.arm.arm_model import ArmSettings
 from armhand.arm.arm_targets import PoseTarget, describe_pose, posture
 from armhand.kinematics import RV2A, plan_arc, plan_mov, plan_mvs, track_joints, xyzabc_to_matrix
+from armhand.kinematics.motion import path_points, path_times
 from armhand.runtime import Refused
 
 __all__ = ["INLINE_GRID_POINTS", "MotionCheck", "MotionPlan"]
 
-# The controller follows Cartesian paths in fine steps; 4 ms keeps a grid point within
-# a millimetre at any speed this arm reaches, capped so a long path stays cheap.
-_GRID_STEP_S = 0.004
+# Paths are followed on the controller's grid (kinematics' path_times; the wrist-flip rule
+# is kinematics' too, which the simulator uses as well), capped so a long path stays cheap.
 _MAX_GRID_POINTS = 5000
-# A posture-keeping IK solution that jumps this much between two grid points is a wrist
-# flip through a singularity: the arm cannot follow it (the simulator uses the same rule).
-_MAX_JUMP_DEG = 30.0
 # Paths up to this many grid points (about a second of motion) cost the event loop under
 # 2 ms to follow here; longer ones go to a worker thread.
 INLINE_GRID_POINTS = 250
@@ -136,7 +133,7 @@ class MotionCheck:
     @staticmethod
     def grid_points(motion) -> int:
         """How many poses `follow` samples along `motion`."""
-        return min(_MAX_GRID_POINTS, max(2, math.ceil(float(motion.duration) / _GRID_STEP_S) + 1))
+        return path_points(float(motion.duration), _MAX_GRID_POINTS)
 
     def follow(self, motion, op: str) -> MotionPlan:
         """`motion` followed through IK in the start posture, on a fine time grid: refused
@@ -144,7 +141,7 @@ class MotionCheck:
         duration = float(motion.duration)
         if duration == 0.0:
             return MotionPlan(0.0, self.q_start.copy())
-        times = np.linspace(0.0, duration, self.grid_points(motion))
+        times = path_times(duration, _MAX_GRID_POINTS)
         track = track_joints(motion, times, self.q_start, robot=self.robot, tool=self.tool, base=self.base)
         keep = posture(track.flag)
         if track.first_invalid is not None:
@@ -152,12 +149,9 @@ class MotionCheck:
             pose = motion.sample_xyzabc(at)
             raise Refused("unreachable", f"the {op} path leaves the workspace or a joint limit in posture {keep} "
                                          f"{at:.2f} s into the move, at {describe_pose(np.ravel(pose))}{self._frames_note()}")
-        joints = track.q.copy()
-        joints[0] = self.q_start  # the track's first sample is the IK of the start pose
-        jumps = np.max(np.abs(np.diff(joints, axis=0)), axis=1)
-        if jumps.size and float(np.max(jumps)) > _MAX_JUMP_DEG:
-            index = int(np.argmax(jumps > _MAX_JUMP_DEG)) + 1
-            raise Refused("unreachable", f"the {op} path passes a wrist singularity (J5 near 0) {times[index]:.2f} s into "
+        if track.first_jump is not None:
+            at = float(times[track.first_jump])
+            raise Refused("unreachable", f"the {op} path passes a wrist singularity (J5 near 0) {at:.2f} s into "
                                          f"the move in posture {keep}; move off it first (e.g. mvj with J5 away from 0) "
                                          "or use mov")
-        return MotionPlan(duration, joints[-1])
+        return MotionPlan(duration, track.q[-1].copy())

@@ -80,6 +80,8 @@ def warmup() -> None:
     """
     import numpy as np
 
+    from .rotations import matrix_to_quaternion, quaternion_to_matrix, slerp
+
     arm = default_rv2a()
     q = np.array([0.0, 0.0, 90.0, 0.0, 30.0, 0.0])
     T, _ = arm.fk(q)  # single-pose path
@@ -97,3 +99,5 @@ def warmup() -> None:
     T_end[0, 3] += 10.0
     motion = plan_mvs(T, T_end)
     track_joints(motion, np.linspace(0.0, motion.duration, 3), q)
+    keys = matrix_to_quaternion(np.stack([T, T_end]))
+    quaternion_to_matrix(slerp(keys[0], keys[1], np.linspace(0.0, 1.0, 3)))  # the arcs' orientation

@@ -86,6 +86,11 @@ def _xyzabc_to_matrix_into(v, M):
     M[3, 0], M[3, 1], M[3, 2], M[3, 3] = 0.0, 0.0, 0.0, 1.0
 
 
+@njit(cache=True, error_model="numpy")
+def xyzabc_to_matrix_one(v, M):
+    _xyzabc_to_matrix_into(v, M)
+
+
 @njit(cache=True, error_model="numpy", parallel=True)
 def xyzabc_to_matrix_batch(V, Ms):
     for n in prange(V.shape[0]):

@@ -13,6 +13,8 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ._kernel_common import xyzabc_to_matrix_one
+
 FloatArray = NDArray[np.float64]
 
 # Below this |cos B| we call it gimbal lock (B = +-90, where only A - C or A + C is
@@ -59,6 +61,10 @@ def _axis_rotation(deg: ArrayLike, axis: int) -> FloatArray:
 def xyzabc_to_matrix(v: ArrayLike) -> FloatArray:
     """MELFA vector(s) ``[X, Y, Z, A, B, C]`` -> homogeneous transform(s) (..., 4, 4)."""
     v = np.asarray(v, dtype=np.float64)
+    if v.shape == (6,):  # one pose: the compiled formula the IK kernels use, without numpy's dispatch
+        T = np.empty((4, 4))
+        xyzabc_to_matrix_one(np.array(v), T)  # a fresh C array: one compiled signature
+        return T
     if v.shape[-1:] != (6,):
         raise ValueError(f"a MELFA pose vector has 6 numbers, got shape {v.shape}")
     a, b, c = (np.deg2rad(v[..., k]) for k in (3, 4, 5))

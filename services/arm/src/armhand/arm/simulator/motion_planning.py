@@ -8,7 +8,6 @@ the workspace or a limit is refused with an alarm instead of moving part way.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -29,15 +28,13 @@ from armhand.kinematics import (
     plan_mvs,
     track_joints,
 )
+from armhand.kinematics.motion import path_times
 
 __all__ = ["FrameSettings", "PlannedMotion", "plan_arc_move", "plan_joint_move", "plan_linear_move",
            "plan_pose_move"]
 
-_GRID_STEP_S = 0.004  # joints of a Cartesian move are tracked every 4 ms (< 1 mm at 200 mm/s)
+# Joints of a Cartesian move are tracked on kinematics' grid (path_times, every 4 ms).
 _MAX_GRID_POINTS = 20000
-# A posture-keeping IK solution that jumps this much between two grid points is a wrist
-# flip through a singularity: the real arm cannot follow it.
-_MAX_JUMP_DEG = 30.0
 
 
 @dataclass(frozen=True)
@@ -101,8 +98,7 @@ def _track(robot: RV2A, motion, q_now: np.ndarray, frames: FrameSettings, kind: 
     duration = float(motion.duration)
     if duration == 0.0:
         return PlannedMotion(kind, 0.0, np.array([0.0]), q_now[None, :].copy())
-    points = min(_MAX_GRID_POINTS, max(2, math.ceil(duration / _GRID_STEP_S) + 1))
-    times = np.linspace(0.0, duration, points)
+    times = path_times(duration, _MAX_GRID_POINTS)
     track = track_joints(motion, times, q_now, robot=robot,
                          tool=np.array(frames.tool), base=np.array(frames.base))
     if track.first_invalid is not None:
@@ -112,9 +108,8 @@ def _track(robot: RV2A, motion, q_now: np.ndarray, frames: FrameSettings, kind: 
     joints = track.q
     # Joint 0 of the track is the IK of the start pose: tie it to the actual joints.
     joints[0] = q_now
-    jumps = np.max(np.abs(np.diff(joints, axis=0)), axis=1) if points > 1 else np.zeros(0)
-    if jumps.size and float(np.max(jumps)) > _MAX_JUMP_DEG:
-        at = float(times[int(np.argmax(jumps > _MAX_JUMP_DEG)) + 1])
+    if track.first_jump is not None:  # a wrist flip (kinematics' MAX_JUMP_DEG rule)
+        at = float(times[track.first_jump])
         raise Alarm(PATH_OUT_OF_RANGE, f"{kind} path passes a wrist singularity {at:.3f} s into the move")
     return PlannedMotion(kind, duration, times, joints)
 

@@ -42,7 +42,7 @@ from .joint_motion import JointMotion, plan_mov
 from .params import MotionParams
 from .paths import ArcPath, LinePath, OrientationKeys
 from .profile import TrapezoidProfile
-from .tracking import JointTrack, track_joints
+from .tracking import GRID_STEP_S, MAX_JUMP_DEG, JointTrack, path_points, path_times, track_joints
 
 __all__ = [
     "ARC_KINDS",
@@ -50,7 +50,9 @@ __all__ = [
     "ArcPath",
     "CartesianMotion",
     "JointMotion",
+    "GRID_STEP_S",
     "JointTrack",
+    "MAX_JUMP_DEG",
     "LinePath",
     "MotionParams",
     "MotionSequence",
@@ -61,5 +63,7 @@ __all__ = [
     "plan_arc",
     "plan_mov",
     "plan_mvs",
+    "path_points",
+    "path_times",
     "track_joints",
 ]

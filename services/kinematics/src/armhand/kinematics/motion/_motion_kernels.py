@@ -66,11 +66,13 @@ def line_poses(p0, p1, q0, q1, s, out):
 
 
 @njit(cache=True, error_model="numpy")
-def keep_posture(solutions, flag, q_start, multi_turn, lower, upper, q):
+def keep_posture(solutions, flag, q_start, multi_turn, lower, upper, max_step, q):
     """Joints q (n, 6) of posture `flag` from all-posture IK `solutions` (n, 8, 6), the
     multi-turn joints continued from q_start (numpy.unwrap's rule, period 360) and checked
-    against their limits. Returns the first sample the arm cannot follow (n if none); it
-    and every later row of q are NaN."""
+    against their limits. Returns the first sample the arm cannot follow, from which on
+    every row of q is NaN, and the first sample before it that a joint reaches by a step
+    over `max_step` degrees from the previous one (the first step counted from q_start);
+    each is n if there is none."""
     n = solutions.shape[0]
     first_bad = n
     for i in range(n):
@@ -99,4 +101,13 @@ def keep_posture(solutions, flag, q_start, multi_turn, lower, upper, q):
     for i in range(first_invalid, n):
         for j in range(6):
             q[i, j] = np.nan
-    return first_invalid
+    first_jump = n
+    for i in range(1, first_invalid):
+        for j in range(6):
+            previous = q_start[j] if i == 1 else q[i - 1, j]
+            if abs(q[i, j] - previous) > max_step:
+                first_jump = i
+                break
+        if first_jump < n:
+            break
+    return first_invalid, first_jump

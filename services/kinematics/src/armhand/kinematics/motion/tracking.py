@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -12,6 +13,23 @@ from ._motion_kernels import keep_posture
 
 FloatArray = NDArray[np.float64]
 
+# The controller follows a Cartesian path in fine steps: 4 ms keeps successive samples within
+# a millimetre at any speed this arm reaches.
+GRID_STEP_S = 0.004
+# A posture-keeping IK solution that jumps this much between two samples is a wrist flip
+# through a singularity (J5 near 0): the arm cannot follow it.
+MAX_JUMP_DEG = 30.0
+
+
+def path_points(duration: float, max_points: int) -> int:
+    """How many samples `path_times` takes over a move of `duration` seconds."""
+    return min(max_points, max(2, math.ceil(duration / GRID_STEP_S) + 1))
+
+
+def path_times(duration: float, max_points: int) -> FloatArray:
+    """Sample times over a Cartesian move: every GRID_STEP_S, at most `max_points`."""
+    return np.linspace(0.0, duration, path_points(duration, max_points))
+
 
 @dataclass(frozen=True)
 class JointTrack:
@@ -19,7 +37,9 @@ class JointTrack:
 
     ``q`` (n, 6): joints at each sample time, NaN from the first sample the arm cannot
     follow on; ``valid`` (n,) bool; ``flag``: the posture kept throughout (that of
-    ``q_start``); ``first_invalid``: index of the first failing sample, or None.
+    ``q_start``); ``first_invalid``: index of the first failing sample, or None;
+    ``first_jump``: index of the first sample before that which a joint reaches by a step over
+    MAX_JUMP_DEG (the first step counted from ``q_start``, not from ``q[0]``), or None.
     """
 
     t: FloatArray
@@ -27,6 +47,7 @@ class JointTrack:
     valid: NDArray[np.bool_]
     flag: int
     first_invalid: int | None
+    first_jump: int | None = None
 
     @property
     def first_invalid_time(self) -> float | None:
@@ -51,8 +72,9 @@ def track_joints(motion, t: ArrayLike, q_start: ArrayLike, robot=None, tool=None
     solutions = robot.ik(poses, tool=tool, base=base)
     lower, upper = robot.lower, robot.upper
     q = np.empty((len(t), 6))
-    first = keep_posture(np.ascontiguousarray(solutions), flag, np.ascontiguousarray(q_start),
-                         (upper - lower) > 360.0, lower, upper, q)
+    first, jump = keep_posture(np.ascontiguousarray(solutions), flag, np.ascontiguousarray(q_start),
+                               (upper - lower) > 360.0, lower, upper, MAX_JUMP_DEG, q)
     valid = np.ones(len(t), dtype=bool)
     valid[first:] = False
-    return JointTrack(t, q, valid, flag, None if first == len(t) else int(first))
+    n = len(t)
+    return JointTrack(t, q, valid, flag, None if first == n else int(first), None if jump == n else int(jump))
