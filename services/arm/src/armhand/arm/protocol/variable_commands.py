@@ -13,8 +13,8 @@ from armhand.arm.protocol.wire_format import (
     check_position_expression,
     check_position_name,
     check_vector,
+    format_checked_vector,
     format_flags,
-    format_vector,
 )
 
 __all__ = ["CopyJoints", "CopyPosition", "SetJoints", "SetPosition"]
@@ -37,7 +37,7 @@ class SetPosition(Command):
 
     def body(self) -> str:
         flags = "" if self.flag1 is None else format_flags(self.flag1)
-        return exec_statement(f"{self.name}={format_vector(self.pose, 'pose')}{flags}")
+        return exec_statement(f"{self.name}={format_checked_vector(self.pose)}{flags}")
 
 
 @dataclass(frozen=True)
@@ -69,7 +69,7 @@ class SetJoints(Command):
         super().__post_init__()
 
     def body(self) -> str:
-        return exec_statement(f"{self.name}={format_vector(self.q, 'q')}")
+        return exec_statement(f"{self.name}={format_checked_vector(self.q)}")
 
 
 @dataclass(frozen=True)

@@ -25,6 +25,7 @@ __all__ = [
     "check_position_expression",
     "check_position_name",
     "check_vector",
+    "format_checked_vector",
     "format_flags",
     "format_number",
     "format_parameter",
@@ -150,15 +151,23 @@ def check_vector(values: Iterable[object], what: str, length: int = 6) -> tuple[
         raise LocalProtocolError(f"{what} must be {length} numbers, got {values!r}") from None
     if len(items) != length:
         raise LocalProtocolError(f"{what} must be {length} numbers, got {len(items)}")
-    # Every move passes here: floats (bool is not one) that are finite need no more checks.
-    if all(isinstance(v, float) for v in items) and all(map(math.isfinite, items)):
-        return tuple(map(float, items))
+    # Every move passes here: plain floats (not bool, not text) that are finite need no more checks.
+    if set(map(type, items)) == _PLAIN_FLOAT and all(map(math.isfinite, items)):
+        return items  # type: ignore[return-value]
     return tuple(_finite(v, f"{what}[{i}]") for i, v in enumerate(items))
+
+
+_PLAIN_FLOAT = {float}
 
 
 def format_vector(values: Iterable[object], what: str, length: int = 6) -> str:
     """`(x,y,z,a,b,c)` with three decimals each."""
-    return "(" + ",".join(map(_three_decimals, check_vector(values, what, length))) + ")"
+    return format_checked_vector(check_vector(values, what, length))
+
+
+def format_checked_vector(numbers: tuple[float, ...]) -> str:
+    """`format_vector` of numbers check_vector already passed."""
+    return "(" + ",".join(map(_three_decimals, numbers)) + ")"
 
 
 def format_flags(flag1: int) -> str:
