@@ -30,7 +30,9 @@ The model (devices.md 2.4) and its assumptions:
   profiles back to back).
 - **Joints along a Cartesian move** (``track_joints``): the posture of the start is kept, as
   the controller does; a sample without a solution in that posture (or a J6 continued past
-  its range) ends the track, which is how a simulator detects a path leaving the workspace.
+  its range) ends the track, which is how a simulator detects a path leaving the workspace;
+  a joint step over ``MAX_JUMP_DEG`` between samples (``first_jump``) is a wrist flip the arm
+  cannot follow. ``path_times`` is the controller's sampling grid (every 4 ms).
 
 Not modelled: the controller's internal speed limiting near singularities, jerk limits,
 path blending (CNT), and servo lag; ``duration`` is the commanded profile's length.
