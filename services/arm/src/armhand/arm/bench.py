@@ -207,7 +207,7 @@ async def _latency(bench: _Bench, op: str, fields: dict, n: int, *, spread_s: fl
     return result
 
 
-async def _measure(idle_s: float, n: int) -> list[dict]:
+async def _measure(idle_s: float, n: int, moves: int) -> list[dict]:
     rows: list[dict] = []
     async with _bench_cell() as bench:
         framing = bench.server.framing
@@ -255,7 +255,7 @@ async def _measure(idle_s: float, n: int) -> list[dict]:
             floor = await _echo_floor(bench, count, pause)
             rows.append({"what": f"Zenoh echo through the server's loop, {when}", "n": count, **_stats(floor),
                          "reference": 0.0, "unit": "ms", "note": "the transport both ways, no server work"})
-        rows += await _move_latency(bench, max(5, n // 2))
+        rows += await _move_latency(bench, moves)
         bench.server.poller.resume()
         await asyncio.sleep(0.3)
         for op, fields, sent in ops[:1]:
@@ -344,8 +344,9 @@ def _stats(values: list[float]) -> dict:
     return {"measured": statistics.median(values), "p90": _percentile(values, 90)}
 
 
-def run_arm_bench(idle_s: float = 5.0, n: int = 20) -> list[dict]:
-    return asyncio.run(_measure(idle_s, n))
+def run_arm_bench(idle_s: float = 5.0, n: int = 20, moves: int = 10) -> list[dict]:
+    """`n` commands of each one-line op, `moves` moves of each kind."""
+    return asyncio.run(_measure(idle_s, n, moves))
 
 
 def format_rows(rows: list[dict]) -> str:
