@@ -207,7 +207,7 @@ async def _latency(bench: _Bench, op: str, fields: dict, n: int, *, spread_s: fl
     return result
 
 
-async def _measure(idle_s: float, n: int, moves: int) -> list[dict]:
+async def _measure(idle_s: float, n: int, moves: int, moving_s: float) -> list[dict]:
     rows: list[dict] = []
     async with _bench_cell() as bench:
         framing = bench.server.framing
@@ -223,7 +223,7 @@ async def _measure(idle_s: float, n: int, moves: int) -> list[dict]:
         await arm.jovrd(10)
         await arm.mvj(FAR_Q)  # 60 deg of J1 at 15 deg/s: about 4 s
         await asyncio.sleep(0.3)
-        count, seconds, limit = await _state_rate(bench, 3.0, moving=True)
+        count, seconds, limit = await _state_rate(bench, moving_s, moving=True)
         rows.append({"what": f"ArmState / s, moving (DSTATE + JPOSF, {gap * 1000:.0f} ms apart)", "n": count,
                      "measured": count / seconds, "reference": limit, "unit": "1/s",
                      "note": "line max with the manual's spacing while a move runs"})
@@ -344,9 +344,10 @@ def _stats(values: list[float]) -> dict:
     return {"measured": statistics.median(values), "p90": _percentile(values, 90)}
 
 
-def run_arm_bench(idle_s: float = 5.0, n: int = 20, moves: int = 10) -> list[dict]:
-    """`n` commands of each one-line op, `moves` moves of each kind."""
-    return asyncio.run(_measure(idle_s, n, moves))
+def run_arm_bench(idle_s: float = 5.0, n: int = 20, moves: int = 10, moving_s: float = 3.0) -> list[dict]:
+    """States for `idle_s` at rest and `moving_s` during a move, `n` commands of each
+    one-line op, `moves` moves of each kind."""
+    return asyncio.run(_measure(idle_s, n, moves, moving_s))
 
 
 def format_rows(rows: list[dict]) -> str:

@@ -25,6 +25,10 @@ FAULT_KINDS = ("timeout", "garbled", "slow", "disconnected")
 SLOW_RATIO = 3.0
 SLOW_SLACK_S = 0.01
 SLOW_WINDOW = 9
+# ... and never when they averaged under this: on a fast line (the hand's 115200 baud, a few
+# milliseconds of wire per exchange) a loaded 2-core machine alone makes every round trip
+# take ~20 ms, which 3x the wire time would call slow.
+SLOW_FLOOR_S = 0.05
 
 FaultHandler = Callable[[str | None, str | None], None]  # (kind or None, message or None)
 
@@ -51,7 +55,8 @@ class LineHealth:
             return None
         took = sum(t for t, _ in self._trips)
         wire = self.framing.wire_time_s(sum(c for _, c in self._trips))
-        if took <= SLOW_RATIO * wire + SLOW_SLACK_S * len(self._trips):
+        trips = len(self._trips)
+        if took <= max(SLOW_RATIO * wire + SLOW_SLACK_S * trips, SLOW_FLOOR_S * trips):
             return None
         rate = sum(c for _, c in self._trips) / took
         nominal = 1.0 / self.framing.char_time_s
