@@ -12,15 +12,22 @@ sys.path.insert(0, str(ROOT / "tests"))
 
 from zenoh_helpers import free_port  # noqa: E402
 
-# Suites that start a whole cell (router, simulators, every service as a process) and time
-# what it does: one worker runs them in turn, the other worker takes everything else.
-CELL_SUITES = ("coordinator", "deploy_netns", "faults", "load")
+# Tests that start a whole cell (router, simulators, every service as a process) and time
+# what it does: one worker runs them in turn, the other worker takes everything else. The
+# rest of those folders (planning, line faults on one server, the fault console) is not a
+# cell and goes to either worker, which keeps the two workers' shares close.
+CELL_SUITES = ("deploy_netns",)
+CELL_TESTS = (
+    "coordinator/test_coord_cell.py", "coordinator/test_motion_lease.py", "coordinator/test_demo.py",
+    "coordinator/test_up_joins_a_router.py", "faults/test_faults_mid_sequence.py", "faults/test_kill_services.py",
+    "load/test_load.py",
+)
 
 
 def pytest_collection_modifyitems(config, items):
     for item in items:
         parts = Path(str(item.fspath)).resolve().relative_to(ROOT / "tests").parts
-        if parts and parts[0] in CELL_SUITES:
+        if parts and (parts[0] in CELL_SUITES or "/".join(parts) in CELL_TESTS):
             item.add_marker(pytest.mark.xdist_group("cell"))
 
 
