@@ -7,7 +7,7 @@ from armhand.arm.bench import format_rows, run_arm_bench
 
 
 def test_arm_bench_rows_add_up():
-    rows = run_arm_bench(idle_s=0.5, n=2, moves=1, moving_s=1.0)
+    rows = run_arm_bench(idle_s=0.5, n=2, moves=1, moving_s=0.0)  # the moving rate: the bench's own runs
     by_name = {r["what"]: r for r in rows}
     idle = by_name["ArmState / s, idle (DSTATE; JPOSF once a second)"]
     assert 0 < idle["measured"] <= idle["reference"] * 1.05  # never faster than the line allows

@@ -220,15 +220,16 @@ async def _measure(idle_s: float, n: int, moves: int, moving_s: float) -> list[d
         arm = bench.arm
         await arm.cntl(True)
         await arm.servo(True)
-        await arm.jovrd(10)
-        await arm.mvj(FAR_Q)  # 60 deg of J1 at 15 deg/s: about 4 s
-        await asyncio.sleep(0.3)
-        count, seconds, limit = await _state_rate(bench, moving_s, moving=True)
-        rows.append({"what": f"ArmState / s, moving (DSTATE + JPOSF, {gap * 1000:.0f} ms apart)", "n": count,
-                     "measured": count / seconds, "reference": limit, "unit": "1/s",
-                     "note": "line max with the manual's spacing while a move runs"})
-        await arm.wait_stop(timeout_s=30)
-        await arm.jovrd(100)
+        if moving_s > 0:
+            await arm.jovrd(10)
+            await arm.mvj(FAR_Q)  # 60 deg of J1 at 15 deg/s: about 4 s
+            await asyncio.sleep(0.3)
+            count, seconds, limit = await _state_rate(bench, moving_s, moving=True)
+            rows.append({"what": f"ArmState / s, moving (DSTATE + JPOSF, {gap * 1000:.0f} ms apart)", "n": count,
+                         "measured": count / seconds, "reference": limit, "unit": "1/s",
+                         "note": "line max with the manual's spacing while a move runs"})
+            await arm.wait_stop(timeout_s=30)
+            await arm.jovrd(100)
 
         ops = (("ovrd", {"value": 100}, "EXECOVRD 100"), ("get_state", {}, "DSTATE"), ("get_joints", {}, "JPOSF"))
         bench.server.poller.pause()
@@ -345,8 +346,8 @@ def _stats(values: list[float]) -> dict:
 
 
 def run_arm_bench(idle_s: float = 5.0, n: int = 20, moves: int = 10, moving_s: float = 3.0) -> list[dict]:
-    """States for `idle_s` at rest and `moving_s` during a move, `n` commands of each
-    one-line op, `moves` moves of each kind."""
+    """States for `idle_s` at rest and `moving_s` during a move (0: no move), `n` commands
+    of each one-line op, `moves` moves of each kind."""
     return asyncio.run(_measure(idle_s, n, moves, moving_s))
 
 

@@ -19,7 +19,7 @@ from collections.abc import Awaitable, Callable
 from armhand.runtime.errors import Refused
 from armhand.runtime.node import Node
 
-_TOKEN_ATTEMPTS = 4
+_TOKEN_ATTEMPTS = 12  # 3 s: a loaded CI machine once took over 1 s to carry a token to the second device
 _TOKEN_RETRY_S = 0.25
 # on_lost(client, why): stop the device and say so; awaited on the event loop.
 LostHandler = Callable[[str, str], Awaitable[None]]
