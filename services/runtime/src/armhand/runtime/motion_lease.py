@@ -13,14 +13,14 @@ as before."""
 from __future__ import annotations
 
 import asyncio
-import math
 from collections.abc import Awaitable, Callable
 
 from armhand.runtime.errors import Refused
 from armhand.runtime.node import Node
 
-_TOKEN_ATTEMPTS = 12  # 3 s: a loaded CI machine once took over 1 s to carry a token to the second device
-_TOKEN_RETRY_S = 0.25
+# A token declared just before the acquire may still be on its way through the router: a
+# loaded CI machine once took over 1 s to carry one to the second device.
+_TOKEN_WAIT_S = 3.0
 # on_lost(client, why): stop the device and say so; awaited on the event loop.
 LostHandler = Callable[[str, str], Awaitable[None]]
 Emit = Callable[..., None]
@@ -33,9 +33,10 @@ class MotionLease:
         self.on_lost = on_lost
         self.emit = emit
         self.holder: str | None = None
-        # When each lease token was last seen going away (loop time): an acquire whose
-        # liveliness query started before that cannot trust its answer.
-        self._gone_at: dict[str, float] = {}
+        # The lease tokens alive now, as the watch reports them (in the order Zenoh saw them
+        # come and go), and an event set at each arrival for acquires waiting on one.
+        self._present: set[str] = set()
+        self._arrival = asyncio.Event()
         self._lost_tasks: set[asyncio.Task] = set()
         self._watch = None
 
@@ -51,19 +52,10 @@ class MotionLease:
         if self.holder is not None and self.holder != client:
             raise Refused("forbidden", f"the {self.device} is leased to {self.holder!r}; it must release it "
                                        f"(or its token {self.node.keys.lease(self.holder)} go away) first")
-        loop = asyncio.get_running_loop()
-        for attempt in range(_TOKEN_ATTEMPTS):
-            # A token declared just before the acquire may still be on its way through the
-            # router (seen on a loaded machine): ask again before refusing.
-            asked_at = loop.time()
-            present = key in await self.node.alive(key)
-            if present or attempt == _TOKEN_ATTEMPTS - 1:
-                break
-            await asyncio.sleep(_TOKEN_RETRY_S)
-        if not present or self._gone_at.get(key, -math.inf) >= asked_at:
+        if not await self._token_present(key):
             raise Refused("not_ready", f"no liveliness token {key}: declare it before acquiring the {self.device} "
                                        "(it is what stops the device if you vanish)")
-        if self.holder is not None and self.holder != client:  # someone else won while we asked Zenoh
+        if self.holder is not None and self.holder != client:  # someone else won while we waited
             raise Refused("forbidden", f"the {self.device} is leased to {self.holder!r}")
         again = self.holder == client
         self.holder = client
@@ -90,10 +82,23 @@ class MotionLease:
 
     # -- the dead-man -------------------------------------------------------------------
 
+    async def _token_present(self, key: str) -> bool:
+        """Whether `key` is alive, waiting up to _TOKEN_WAIT_S for it to arrive."""
+        try:
+            async with asyncio.timeout(_TOKEN_WAIT_S):
+                while key not in self._present:
+                    await self._arrival.wait()
+        except TimeoutError:
+            return False
+        return True
+
     def _token_changed(self, key: str, alive: bool) -> None:  # event loop (Node.watch_alive)
         if alive:
+            self._present.add(key)
+            arrival, self._arrival = self._arrival, asyncio.Event()
+            arrival.set()  # every waiting acquire looks again
             return
-        self._gone_at[key] = asyncio.get_running_loop().time()
+        self._present.discard(key)
         holder = self.holder
         if holder is None or key != self.node.keys.lease(holder):
             return
