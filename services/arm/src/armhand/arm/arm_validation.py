@@ -102,16 +102,8 @@ class MotionCheck:
         motion = plan_mov(self.q_start, q_end, self.params, robot=self.robot)
         return MotionPlan(float(motion.duration), q_end)
 
-    def linear_move(self, target: PoseTarget, op: str = "mvs") -> MotionPlan:
-        """MVS: a straight line in the current posture."""
-        return self.follow(self.plan_linear(target, op), op)
-
-    def arc_move(self, kind: str, targets: list[PoseTarget]) -> MotionPlan:
-        """MVR / MVR2 / MVR3 / MVC through three poses (with the approach line to P1 if needed)."""
-        return self.follow(self.plan_arc(kind, targets), kind)
-
     def plan_linear(self, target: PoseTarget, op: str = "mvs"):
-        """The MVS motion, after checking its end in the current posture (follow it next)."""
+        """MVS: a straight line in the current posture, after checking its end there (follow it next)."""
         keep = self.start[1]
         if target.flag is not None and target.flag != keep:
             raise Refused("unreachable", f"{op} keeps the current posture {posture(keep)} but {target.label} asks for "
@@ -123,7 +115,8 @@ class MotionCheck:
         return plan_mvs(self._start_pose(), xyzabc_to_matrix(target.xyzabc), self.params, robot=self.robot)
 
     def plan_arc(self, kind: str, targets: list[PoseTarget]):
-        """The arc's motion (follow it next)."""
+        """MVR / MVR2 / MVR3 / MVC through three poses, with the approach line to P1 if needed
+        (follow it next)."""
         try:
             return plan_arc(kind, self._start_pose(), *(xyzabc_to_matrix(t.xyzabc) for t in targets),
                             self.params, robot=self.robot)

@@ -47,8 +47,6 @@ class OrientationKeys:
     def at(self, s: ArrayLike) -> FloatArray:
         """Rotation matrices (..., 3, 3) at path parameter(s) s."""
         s = np.clip(np.asarray(s, dtype=np.float64), 0.0, 1.0)
-        if len(self.s) == 2:  # one segment from s = 0 to 1 (every MVS): nothing to look up
-            return quaternion_to_matrix(slerp(self.quaternions[0], self.quaternions[1], s))
         seg = np.clip(np.searchsorted(self.s, s, side="right") - 1, 0, len(self.s) - 2)
         width = self.s[seg + 1] - self.s[seg]
         local = np.where(width > 0, (s - self.s[seg]) / np.where(width > 0, width, 1.0), 1.0)
