@@ -10,11 +10,11 @@ from pathlib import Path
 
 from zenoh_helpers import listen_config
 
-from armhand.arm.bench_simulator import TimedCR1Simulator
 from armhand.arm.server import ArmServer
 from armhand.client import Cell
 from armhand.runtime import Node
 from armhand.schemas import KeySpace, decode_plain
+from armhand.tools.bench.arm_simulator import TimedCR1Simulator
 
 PREFIX = "armhand-arm-test"
 READY_Q = [0.0, 30.0, 100.0, 0.0, 45.0, 0.0]  # off the wrist singularity of the simulator's start

@@ -3,7 +3,7 @@ figures themselves are the bench's to print, not a test's to time)."""
 
 from __future__ import annotations
 
-from armhand.arm.bench import format_rows, run_arm_bench
+from armhand.tools.bench.arm import format_rows, run_arm_bench
 
 
 def test_arm_bench_rows_add_up():

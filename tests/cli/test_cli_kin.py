@@ -22,19 +22,20 @@ def test_help_lists_every_subcommand_and_marks_the_unbuilt_ones():
     for name in ("demo", "up", "sim cr1", "sim ssc32", "sim vision", "serve arm", "serve hand", "serve kin",
                  "serve coord", "arm", "hand", "kin", "state", "monitor", "record", "router", "bench"):
         assert f"  {name} " in result.stdout
-    assert "not built yet" not in result.stdout  # every subcommand exists now
+    assert "[needs " not in result.stdout  # the workspace installs every distribution
     unknown = armhand("teleport")
     assert unknown.returncode == 2 and "unknown command" in unknown.stderr
 
 
-def test_a_command_whose_module_is_missing_is_marked_and_refused(monkeypatch):
+def test_a_command_whose_distribution_is_missing_is_marked_and_names_it(monkeypatch, capsys):
     from armhand.client.cli import main, registry
 
-    missing = registry.Command(("warp",), "armhand.nowhere.warp_command", "not a real command", 99, "armhand-nowhere")
+    missing = registry.Command(("warp",), "armhand.nowhere.warp_command", "not a real command", "armhand-nowhere")
     monkeypatch.setattr(registry, "COMMANDS", (*registry.COMMANDS, missing))
     monkeypatch.setattr(main, "COMMANDS", registry.COMMANDS)
-    assert re.search(r"warp +not a real command +\[not built yet: issue 99\]", main._usage())
+    assert re.search(r"warp +not a real command +\[needs armhand-nowhere\]", main._usage())
     assert main.main(["warp"]) == 2
+    assert "armhand warp needs armhand-nowhere: pip install armhand-nowhere" in capsys.readouterr().err
 
 
 @pytest.fixture

@@ -5,8 +5,8 @@ from __future__ import annotations
 
 import asyncio
 
-from armhand.coordinator.bench import POSES
-from armhand.coordinator.sim_harness import SimulatedCellHarness
+from armhand.tools.bench.coord import POSES
+from armhand.tools.sim_harness import SimulatedCellHarness
 
 SLOW = [[-20.0, 40.0, 90.0, 0.0, 45.0, 0.0], [30.0, 20.0, 110.0, 20.0, 30.0, 30.0]]
 

@@ -11,9 +11,9 @@ from cell_steps import ready as _ready
 from cell_steps import slow_sequence
 from cell_steps import wait_moving as _wait_moving
 
-from armhand.coordinator.bench import POSES, measure_sync
-from armhand.coordinator.sim_harness import SimulatedCellHarness
 from armhand.runtime import Refused
+from armhand.tools.bench.coord import POSES, measure_sync
+from armhand.tools.sim_harness import SimulatedCellHarness
 
 
 def run(coro):

@@ -1,6 +1,7 @@
-"""The motion lease (issue 8 item 4) against the real arm and hand servers (processes) and
-the simulators (this process): gating of others' moves, and the dead-man stop when the
-holder's liveliness token goes away."""
+"""The motion lease against the real arm and hand servers (processes) and the simulators
+(this process), with no identity anywhere (the plain keys, P/lease/<id> tokens): gating of
+others' moves, and the dead-man stop when the holder's liveliness token goes away. The same
+under identities: tests/identity."""
 
 from __future__ import annotations
 
@@ -12,7 +13,7 @@ import pytest
 from armhand.client.cell import Cell
 from armhand.client.connection import open_node
 from armhand.client.lease import lease
-from armhand.coordinator.sim_harness import SimulatedCellHarness
+from armhand.tools.sim_harness import SimulatedCellHarness
 from armhand.runtime import Refused
 
 FAR = [[-20.0, 40.0, 90.0, 0.0, 45.0, 0.0], [30.0, 20.0, 110.0, 20.0, 30.0, 30.0]]

@@ -1,7 +1,7 @@
 """Access control on the router, with each authentication the deployment offers (mTLS subjects by
-certificate common name, user/password subjects by user name), on the deploy/ files themselves:
-an operator's command reaches the arm's queryable, a logger's does not; a camera publishes on
-P/vision/** but not on P/arm/state."""
+certificate common name, user/password subjects by user name), on the generated deploy/ files
+themselves: an operator's command reaches the arm's queryable, a logger's does not; a camera
+publishes on P/vision/** but not on P/arm/state. (test_attacks.py: the attacks on the cell.)"""
 
 from __future__ import annotations
 
@@ -11,7 +11,7 @@ import time
 
 import pytest
 import zenoh
-from deploy_helpers import DEPLOY, get_ok, host_config, localized, make_pki
+from deploy_helpers import DEPLOY, get_ok, host_config, localized, make_pki, usrpwd_dictionary
 
 VARIANTS = {
     "mtls": ("router-mtls-acl.json5", "tls/"),
@@ -24,19 +24,21 @@ def cell(request, router_process, zenoh_endpoint, tmp_path):
     """open(host) -> a session of that host, through an ACL router of the variant."""
     variant = request.param
     router_file, scheme = VARIANTS[variant]
-    pki = None
-    replacements = {"/etc/armhand/users.txt": str(DEPLOY / "security" / "users.txt")}
+    pki = password = None
     if variant == "mtls":
         if shutil.which("openssl") is None:
             pytest.skip("openssl is not installed (make-lab-ca needs it)")
-        pki = make_pki(tmp_path / "pki", "router", "arm-pc", "vision-pc", "logger-pc", "operator")
-        replacements["/etc/armhand/pki"] = str(pki)
+        pki = make_pki(tmp_path / "pki", "router", "arm-pc", "vision-pc", "logger-pc", "alice")
+        replacements = {"/etc/armhand/pki": str(pki)}
+    else:
+        dictionary, password = usrpwd_dictionary(tmp_path)
+        replacements = {"/etc/armhand/users.txt": str(dictionary)}
     endpoint = zenoh_endpoint.replace("tcp/", scheme)
     router_process(localized(DEPLOY / "security" / router_file, tmp_path / "router.json5", replacements), endpoint)
     sessions: list[zenoh.Session] = []
 
     def open_host(host: str) -> zenoh.Session:
-        session = zenoh.open(host_config(host, variant, tmp_path, endpoint, pki))
+        session = zenoh.open(host_config(host, variant, tmp_path, endpoint, pki, password))
         sessions.append(session)
         return session
 
@@ -60,7 +62,7 @@ class ArmStub:
 
 def test_only_commanders_reach_the_arm(cell):
     arm = ArmStub(cell("arm-pc"))
-    operator, logger = cell("operator"), cell("logger-pc")
+    operator, logger = cell("alice"), cell("logger-pc")
     assert get_ok(operator, "armhand/arm/cmd", attempts=40) == [b"ok"]
     reached = arm.count
     assert get_ok(logger, "armhand/arm/cmd", attempts=3, timeout=0.5) == []

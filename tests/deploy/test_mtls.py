@@ -16,7 +16,7 @@ pytestmark = pytest.mark.skipif(shutil.which("openssl") is None, reason="openssl
 
 @pytest.fixture
 def tls_router(router_process, zenoh_endpoint, tmp_path):
-    pki = make_pki(tmp_path / "pki", "router", "operator")
+    pki = make_pki(tmp_path / "pki", "router", "alice")
     config = localized(DEPLOY / "security" / "router-mtls-acl.json5", tmp_path / "router.json5", {"/etc/armhand/pki": str(pki)})
     endpoint = zenoh_endpoint.replace("tcp/", "tls/")
     router_process(config, endpoint)
@@ -25,13 +25,13 @@ def tls_router(router_process, zenoh_endpoint, tmp_path):
 
 def test_host_with_lab_certificate_connects(tls_router, tmp_path):
     endpoint, pki = tls_router
-    with zenoh.open(host_config("operator", "mtls", tmp_path, endpoint, pki)) as session:
+    with zenoh.open(host_config("alice", "mtls", tmp_path, endpoint, pki)) as session:
         assert session.info.routers_zid()
 
 
 def test_host_without_certificate_is_refused(tls_router, tmp_path):
     endpoint, pki = tls_router
-    config = host_config("operator", "mtls", tmp_path, endpoint, pki)
+    config = host_config("alice", "mtls", tmp_path, endpoint, pki)
     # Trusts the router (knows the CA) but presents no certificate of its own.
     config.insert_json5("transport/link/tls/connect_certificate", "null")
     config.insert_json5("transport/link/tls/connect_private_key", "null")
@@ -41,10 +41,10 @@ def test_host_without_certificate_is_refused(tls_router, tmp_path):
 
 def test_host_with_foreign_certificate_is_refused(tls_router, tmp_path):
     endpoint, pki = tls_router
-    foreign = make_pki(tmp_path / "foreign", "operator")  # same name, another CA
-    config = host_config("operator", "mtls", tmp_path, endpoint, pki)
-    config.insert_json5("transport/link/tls/connect_certificate", json.dumps(str(foreign / "operator.crt")))
-    config.insert_json5("transport/link/tls/connect_private_key", json.dumps(str(foreign / "operator.key")))
+    foreign = make_pki(tmp_path / "foreign", "alice")  # same name, another CA
+    config = host_config("alice", "mtls", tmp_path, endpoint, pki)
+    config.insert_json5("transport/link/tls/connect_certificate", json.dumps(str(foreign / "alice.crt")))
+    config.insert_json5("transport/link/tls/connect_private_key", json.dumps(str(foreign / "alice.key")))
     with pytest.raises(zenoh.ZError):
         zenoh.open(config).close()
 

@@ -1,53 +1,61 @@
-"""deploy/systemd/*: every unit's ExecStart is an armhand command line that the armhand CLI
-parses (right sub-command, known flags), restarts on failure, and names files under
-/etc/armhand that the deploy folder provides a template for."""
+"""deploy/systemd/*: every unit's ExecStart (drop-ins included, templates as their documented
+instances) is an armhand command line under /opt/armhand/bin that the armhand CLI parses
+(right sub-command, known flags), restarts on failure, and names files under /etc/armhand that
+the deploy folder provides a template for. How the units run is tests/units'."""
 
 from __future__ import annotations
 
-import configparser
 import importlib
 import shlex
+import sys
+from pathlib import Path
 
 import pytest
 from deploy_helpers import DEPLOY
 
-from armhand.client.cli.main import _parser  # the CLI's own parser: what systemd will run
-from armhand.client.cli.registry import find
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "units"))
+from unit_files import all_units, exec_argv  # noqa: E402
 
-UNITS = sorted((DEPLOY / "systemd").glob("*.service"))
-INSTANCES = {"armhand-serve@.service": ["arm", "hand", "kin", "coord"]}
+from armhand.client.cli.main import _parser  # noqa: E402  (the CLI's own parser: what systemd will run)
+from armhand.client.cli.registry import find  # noqa: E402
+
+UNITS = all_units()
+ROOTS = {"C": "/var/cache", "S": "/var/lib", "E": "/etc"}
+# What a lab copies to each /etc/armhand file (deploy/README.md), as globs under deploy/.
+TEMPLATES = {
+    "services.toml": "hosts/*/services.toml",
+    "zenoh.json5": "hosts/*/routed.json5",
+    "router.json5": "router.json5",
+}
 
 
-def _unit(path):
-    parser = configparser.ConfigParser(strict=False, interpolation=None)
-    parser.optionxform = str
-    parser.read(path)
-    return parser
-
-
-def _armhand_argv(exec_start: str) -> list[str]:
-    words = shlex.split(exec_start)
-    if words[0] == "/bin/sh":  # sh -c 'exec armhand ...': the command inside
-        words = shlex.split(words[2].replace("$(", "").replace(")", ""))
-        words = words[1:] if words[0] == "exec" else words
-    assert words[0].endswith("/armhand"), exec_start
-    return words[1:]
+def _armhand_argv(argv: list[str]) -> list[str]:
+    if argv[:2] == ["/bin/sh", "-c"]:  # sh -c 'exec armhand ...': the command inside
+        argv = shlex.split(argv[2])
+        argv = argv[1:] if argv[0] == "exec" else argv
+    assert argv[0] == "/opt/armhand/bin/armhand", argv
+    return argv[1:]
 
 
 def test_there_are_units():
-    assert {u.name for u in UNITS} >= {"armhand-router.service", "armhand-serve@.service", "armhand-up.service"}
+    names = {u.name for u in UNITS}
+    assert names >= {"armhand-router.service", "armhand-serve@arm.service", "armhand-serve@hand.service",
+                     "armhand-serve@kin.service", "armhand-serve@coord.service", "armhand-up.service",
+                     "armhand-record.service"}
 
 
-@pytest.mark.parametrize("path", UNITS, ids=lambda p: p.name)
-def test_unit_runs_an_armhand_command_and_restarts(path):
-    unit = _unit(path)
-    assert unit["Service"]["Restart"] == "on-failure"
-    for instance in INSTANCES.get(path.name, [""]):
-        argv = _armhand_argv(unit["Service"]["ExecStart"].replace("%i", instance).replace("%%", "%"))
-        command, used = find(argv)
-        assert command is not None, argv
-        args = _parser(command, importlib.import_module(command.module)).parse_args(argv[used:])
-        for name in ("config", "zenoh_config"):
-            value = getattr(args, name, None)
-            if value is not None:
-                assert str(value).startswith("/etc/armhand/"), value
+@pytest.mark.parametrize("unit", UNITS, ids=[u.name for u in UNITS])
+def test_unit_runs_an_armhand_command_and_restarts(unit):
+    assert unit.value("Service", "Restart") == "on-failure"
+    argv = _armhand_argv(exec_argv(unit, ROOTS, {}))
+    command, used = find(argv)
+    assert command is not None, argv
+    args = _parser(command, importlib.import_module(command.module)).parse_args(argv[used:])
+    if unit.instance:
+        assert command.words == ("serve", unit.instance)
+    for name in ("config", "zenoh_config"):
+        value = getattr(args, name, None)
+        if value is not None:
+            path = Path(str(value))
+            assert path.parent == Path("/etc/armhand"), value
+            assert sorted(DEPLOY.glob(TEMPLATES[path.name])), f"no template in deploy/ for {value}"

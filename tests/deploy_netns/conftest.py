@@ -15,7 +15,7 @@ from pathlib import Path
 import pytest
 from netns_cell import ensure_healthy, prepare_arm
 from netns_hosts import NetnsUnavailable, Topology
-from netns_lab import Lab
+from netns_lab import OPERATOR, Lab
 
 HERE = Path(__file__).resolve().parent
 _current: dict[str, object] = {}  # "lab": the open Lab, or "failure": why building it failed
@@ -29,7 +29,7 @@ def _build(workdir: Path) -> Lab:
         lab.make_files()
         lab.start_router()
         simulators = lab.start_cell()
-        lab.c_watch = lab.watcher("c", "operator", "--alive")
+        lab.c_watch = lab.watcher("c", OPERATOR, "--alive")
         lab.d_watch = lab.watcher("d", "logger-pc", "--states", "--events", "--alive")
         for simulator in simulators:
             simulator.wait_for(lambda line: "simulator on" in line, timeout=60)

@@ -3,7 +3,7 @@ operator's commands from C. Shared by the netns tests."""
 
 from __future__ import annotations
 
-from netns_lab import Lab, wait_until
+from netns_lab import OPERATOR, Lab, wait_until
 
 ARM_ALIVE, HAND_ALIVE = "armhand/alive/arm", "armhand/alive/hand"
 ARM_STATE, HAND_STATE = "armhand/arm/state", "armhand/hand/state"
@@ -11,8 +11,8 @@ ARM_EVENT, HAND_EVENT = "armhand/arm/event", "armhand/hand/event"
 
 
 def operator(lab: Lab, *args: str, timeout: float = 20.0):
-    """`armhand <args>` on C as the operator; the CompletedProcess."""
-    return lab.armhand("c", "operator", *args, timeout=timeout)
+    """`armhand <args>` on C as the operator (alice); the CompletedProcess."""
+    return lab.armhand("c", OPERATOR, *args, timeout=timeout)
 
 
 def operator_ok(lab: Lab, *args: str, timeout: float = 20.0) -> str:

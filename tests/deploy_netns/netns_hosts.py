@@ -1,4 +1,4 @@
-"""Hosts as Linux network namespaces on one switch (iproute2), for the issue-8 multi-host tests.
+"""Hosts as Linux network namespaces on one switch (iproute2), for the multi-host tests.
 
 One extra namespace holds a bridge (the lab switch); each host gets a veth pair, `eth0` in
 the host and a port named after the host on the bridge. Pulling a host's cable is taking

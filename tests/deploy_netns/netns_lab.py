@@ -3,12 +3,14 @@
     A  router.lab   `armhand router` with deploy/security/router-mtls-acl.json5
     B  arm-pc + hand-pc   `armhand sim cr1|ssc32` and `armhand serve arm|hand` (one identity each,
                     as the systemd units run them), each with its deploy/hosts/<host>/mtls.json5
-    C  operator     `armhand arm ...`, plus a watcher of the liveliness tokens
+    C  alice        an operator: `armhand arm ...` with deploy/people/alice/mtls.json5, plus a
+                    watcher of the liveliness tokens
     D  logger-pc    a watcher of every state and event (read-only subject)
 
-Certificates come from deploy/pki/make-lab-ca; the only edits to the deploy files are the
-/etc/armhand paths (to the test's CA and simulator ptys). router.lab resolves through each
-host's /etc/hosts, as the README asks of a lab."""
+Certificates come from deploy/pki/make-lab-ca, one per name of deploy/roster.toml (the
+coordinator's own included); the only edits to the deploy files are the /etc/armhand paths
+(to the test's CA and simulator ptys). router.lab resolves through each host's /etc/hosts,
+as the README asks of a lab."""
 
 from __future__ import annotations
 
@@ -16,6 +18,7 @@ import json
 import os
 import sys
 import time
+import tomllib
 from pathlib import Path
 
 from netns_hosts import Topology
@@ -26,8 +29,19 @@ DEPLOY = REPO / "deploy"
 HERE = Path(__file__).resolve().parent
 PYTHON = sys.executable  # the uv venv's interpreter: the hosts run the installed armhand
 ARMHAND = [PYTHON, "-m", "armhand.client.cli.main"]
-IDENTITIES = ("router", "arm-pc", "hand-pc", "vision-pc", "logger-pc", "operator")
 ENV = dict(os.environ, PYTHONUNBUFFERED="1")
+OPERATOR = "alice"  # a person of the roster: commands under her own name
+
+
+def mtls_configs() -> dict[str, Path]:
+    """Every person's and program's generated mTLS config, by identity."""
+    with open(DEPLOY / "roster.toml", "rb") as f:
+        roster = tomllib.load(f)
+    files = {name: DEPLOY / "people" / name / "mtls.json5" for name in roster["people"]}
+    for name, entry in roster["identities"].items():
+        host = entry.get("host", name)
+        files[name] = DEPLOY / "hosts" / host / ("" if host == name else name) / "mtls.json5"
+    return files
 
 
 def localized(source: Path, target: Path, replacements: dict[str, str]) -> Path:
@@ -90,11 +104,12 @@ class Lab:
     # -- files --------------------------------------------------------------------------------
 
     def make_files(self) -> None:
-        run_once([str(DEPLOY / "pki" / "make-lab-ca"), str(self.pki), *IDENTITIES], timeout=60).check_returncode()
+        # No names: make-lab-ca certifies every name of the roster.
+        run_once([str(DEPLOY / "pki" / "make-lab-ca"), str(self.pki)], timeout=60).check_returncode()
         pki = {"/etc/armhand/pki": str(self.pki)}
         localized(DEPLOY / "security" / "router-mtls-acl.json5", self.workdir / "router.json5", pki)
-        for host in ("arm-pc", "hand-pc", "vision-pc", "logger-pc", "operator"):
-            localized(DEPLOY / "hosts" / host / "mtls.json5", self.host_config(host), pki)
+        for identity, source in mtls_configs().items():
+            localized(source, self.host_config(identity), pki)
         localized(DEPLOY / "hosts" / "arm-pc" / "services.toml", self.workdir / "arm-pc.toml",
                   {'"/dev/ttyUSB0"': json.dumps(str(self.workdir / "cr1"))})
         localized(DEPLOY / "hosts" / "hand-pc" / "services.toml", self.workdir / "hand-pc.toml",

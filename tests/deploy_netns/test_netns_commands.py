@@ -1,4 +1,4 @@
-"""Issue 8, multi-host: the operator on C moves the arm on B through the router on A, and the
+"""Multi-host: the operator on C moves the arm on B through the router on A, and the
 logger on D receives every state message the arm and hand servers publish."""
 
 from __future__ import annotations

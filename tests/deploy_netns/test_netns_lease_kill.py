@@ -1,4 +1,4 @@
-"""Issue 8, multi-host: an operator's program on C holds the motion lease and starts a long
+"""Multi-host: an operator's program on C holds the motion lease and starts a long
 arm move; SIGKILLed (nothing closed cleanly), its lease token goes and the arm server on B
 stops the arm at once, says why, and frees the lease for the next operator."""
 
@@ -9,7 +9,7 @@ import time
 
 from netns_cell import (ARM_EVENT, ARM_STATE, HAND_EVENT, events, farthest, next_state, operator_ok, states,
                         wait_still)
-from netns_lab import HERE, PYTHON
+from netns_lab import HERE, OPERATOR, PYTHON
 
 STOP_BUDGET_S = 2.0  # the kill closes TCP, so the token goes at once; the rest is the serial line
 SLOW_JOVRD = 3
@@ -21,7 +21,7 @@ def test_sigkilled_lease_holder_stops_the_moving_arm(healthy_lab):
     start = wait_still(lab)
     target = farthest(FAR, start["q"])
     since = lab.d_watch.mark()
-    holder = lab.start("lease holder", "c", [PYTHON, str(HERE / "netns_lease_holder.py"), str(lab.host_config("operator")),
+    holder = lab.start("lease holder", "c", [PYTHON, str(HERE / "netns_lease_holder.py"), str(lab.host_config(OPERATOR)),
                                              "op-c", str(SLOW_JOVRD), *map(str, target)])
     try:
         _, _, line = holder.wait_for(lambda text: text.startswith('{"moving"'), timeout=30)
@@ -47,7 +47,8 @@ def test_sigkilled_lease_holder_stops_the_moving_arm(healthy_lab):
             time.sleep(0.05)
         for key in (ARM_EVENT, HAND_EVENT):
             messages = [e["message"] for e in lost(key)]
-            assert messages and all("'op-c'" in m and "vanished" in m for m in messages), (key, messages)
+            # The holder is named with the identity the router authenticated: alice/op-c.
+            assert messages and all(f"'{OPERATOR}/op-c'" in m and "vanished" in m for m in messages), (key, messages)
         # The lease is free: the next operator moves without anyone releasing anything.
         operator_ok(lab, "arm", "jovrd", "100")
         operator_ok(lab, "arm", "mvj", *map(str, start["q"]), "--mode", "wait")
@@ -55,4 +56,4 @@ def test_sigkilled_lease_holder_stops_the_moving_arm(healthy_lab):
         wait_still(lab)
     finally:
         holder.stop()
-        lab.armhand("c", "operator", "arm", "jovrd", "100")
+        lab.armhand("c", OPERATOR, "arm", "jovrd", "100")

@@ -1,4 +1,4 @@
-"""Issue 8, multi-host: B's cable pulled (its switch port down: no FIN, no RST) is detected
+"""Multi-host: B's cable pulled (its switch port down: no FIN, no RST) is detected
 by C within 1.5 s, through the 1 s lease every deploy/ config announces; plugged back in,
 B's services return on their own (same processes)."""
 

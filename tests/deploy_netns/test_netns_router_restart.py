@@ -1,4 +1,4 @@
-"""Issue 8, multi-host: the router on A crashing and coming back (systemd's Restart=on-failure)
+"""Multi-host: the router on A crashing and coming back (systemd's Restart=on-failure)
 needs no service restart: B's servers and the watchers reconnect by themselves, and C moves
 the arm again, with the very same service processes."""
 

@@ -1,4 +1,4 @@
-"""Issue 8, multi-host, with the secured router (deploy/security/router-mtls-acl.json5):
+"""Multi-host, with the secured router (deploy/security/router-mtls-acl.json5):
 mutual TLS keeps out a host without a lab certificate, and the access-control list keeps an
 authenticated monitor (D, logger-pc) and a camera (vision-pc) from commanding the arm."""
 
@@ -9,7 +9,7 @@ import time
 
 import pytest
 from netns_cell import ARM_EVENT, ARM_STATE, events, operator_ok, states, wait_still
-from netns_lab import DEPLOY
+from netns_lab import DEPLOY, OPERATOR
 from netns_process import run_once
 
 NO_SERVICE = 3  # `armhand arm` exit status: nothing answered (what a refused query looks like)
@@ -17,14 +17,14 @@ NO_SERVICE = 3  # `armhand arm` exit status: nothing answered (what a refused qu
 
 @pytest.fixture(scope="module")
 def foreign_pki(tmp_path_factory):
-    """An 'operator' certificate from another CA: right name, wrong signer."""
+    """The operator's certificate from another CA: right name, wrong signer."""
     directory = tmp_path_factory.mktemp("foreign-pki")
-    run_once([str(DEPLOY / "pki" / "make-lab-ca"), str(directory), "operator"], timeout=60).check_returncode()
+    run_once([str(DEPLOY / "pki" / "make-lab-ca"), str(directory), OPERATOR], timeout=60).check_returncode()
     return directory
 
 
 def probe(lab, overrides: dict) -> dict:
-    result = lab.python("c", "netns_session_probe.py", str(lab.host_config("operator")), json.dumps(overrides))
+    result = lab.python("c", "netns_session_probe.py", str(lab.host_config(OPERATOR)), json.dumps(overrides))
     return json.loads(result.stdout.strip().splitlines()[-1])
 
 
@@ -35,8 +35,8 @@ def test_only_a_host_with_a_lab_certificate_opens_a_session(healthy_lab, foreign
     no_certificate = probe(lab, {"transport/link/tls/connect_certificate": None,
                                  "transport/link/tls/connect_private_key": None})
     assert no_certificate["opened"] is False, no_certificate
-    foreign = probe(lab, {"transport/link/tls/connect_certificate": str(foreign_pki / "operator.crt"),
-                          "transport/link/tls/connect_private_key": str(foreign_pki / "operator.key")})
+    foreign = probe(lab, {"transport/link/tls/connect_certificate": str(foreign_pki / f"{OPERATOR}.crt"),
+                          "transport/link/tls/connect_private_key": str(foreign_pki / f"{OPERATOR}.key")})
     assert foreign["opened"] is False, foreign
 
 

@@ -11,8 +11,8 @@ from typing import Any
 
 
 from armhand.runtime import Node
-from armhand.coordinator.counted_request import counted_request
 from armhand.schemas import encode
+from armhand.tools.load.counted_request import counted_request
 
 # issue 9: every fault is seen in the state within this
 DETECTION_BUDGET_S = 1.5

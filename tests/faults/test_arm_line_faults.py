@@ -10,8 +10,8 @@ import asyncio
 from fault_probe import DETECTION_BUDGET_S, LineFault, StateWatch, cycle_faults
 from sibling_modules import sibling_module
 
-from armhand.coordinator.counted_request import counted_request
 from armhand.schemas import encode
+from armhand.tools.load.counted_request import counted_request
 
 arm_cell = sibling_module("arm", "arm_cell").arm_cell
 

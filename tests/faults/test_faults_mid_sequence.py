@@ -9,7 +9,7 @@ import asyncio
 from fault_probe import DETECTION_BUDGET_S
 from sibling_modules import sibling_module
 
-from armhand.coordinator.sim_harness import SimulatedCellHarness
+from armhand.tools.sim_harness import SimulatedCellHarness
 
 steps = sibling_module("coordinator", "cell_steps")
 

@@ -10,8 +10,8 @@ import signal
 
 from sibling_modules import sibling_module
 
-from armhand.coordinator.sim_harness import SimulatedCellHarness
 from armhand.runtime import NoService, Refused
+from armhand.tools.sim_harness import SimulatedCellHarness
 
 steps = sibling_module("coordinator", "cell_steps")
 

@@ -245,7 +245,7 @@ def test_cli_movehand_from_20_numbers_and_a_file(tmp_path, zenoh_endpoint):
 
 
 def test_hand_bench_measures_something_plausible():
-    from armhand.hand.bench import format_rows, run_hand_bench
+    from armhand.tools.bench.hand import format_rows, run_hand_bench
 
     rows = run_hand_bench(moves=10, state_seconds=0.5)
     by_name = {r["measure"]: r for r in rows}

@@ -1,7 +1,7 @@
 """The benchmark functions run and report what they measured (a smoke test, not a timing test)."""
 
-from armhand.kinematics.bench import format_rows, run_kinematics_bench
-from armhand.kinematics.peer_kinematics import PEER_PACKAGES
+from armhand.tools.bench.kinematics import format_rows, run_kinematics_bench
+from armhand.tools.peer_kinematics import PEER_PACKAGES
 
 
 def test_bench_rows():

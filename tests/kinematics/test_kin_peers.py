@@ -3,7 +3,7 @@ timed: their FK agrees with ours and their IK solutions go back through our FK t
 
 import numpy as np
 from armhand.kinematics import RV2A
-from armhand.kinematics.peer_kinematics import PEER_PACKAGES, check_against, load_peers
+from armhand.tools.peer_kinematics import PEER_PACKAGES, check_against, load_peers
 
 
 def test_every_installed_peer_models_the_same_arm_and_the_others_say_why_not():
@@ -21,7 +21,7 @@ def test_every_installed_peer_models_the_same_arm_and_the_others_say_why_not():
 def test_a_peer_of_another_arm_is_caught(tmp_path):
     from importlib.resources import files
 
-    from armhand.kinematics.peer_kinematics import OpwPeer
+    from armhand.tools.peer_kinematics import OpwPeer
 
     text = (files("armhand.kinematics") / "data" / "rv2a.toml").read_text()
     longer_forearm = text.replace("d = [350.0, 0.0, 0.0, 250.0, 0.0, 0.0]", "d = [350.0, 0.0, 0.0, 260.0, 0.0, 0.0]")

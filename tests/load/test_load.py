@@ -9,7 +9,7 @@ import os
 import subprocess
 import sys
 
-from armhand.coordinator.load_run import format_rows
+from armhand.tools.load.run import format_rows
 
 LOAD_S = float(os.environ.get("ARMHAND_LOAD_S", "60"))
 SUBSCRIBERS, COMMANDERS = 10, 5

@@ -1,6 +1,6 @@
 """The load test's accounting of a stream by its stamps: gaps, drops, restarts."""
 
-from armhand.coordinator.seq_tally import SeqTally
+from armhand.tools.load.seq_tally import SeqTally
 
 
 def test_a_contiguous_stream_has_no_gaps():

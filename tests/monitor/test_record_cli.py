@@ -15,7 +15,7 @@ from recording import Recording
 from zenoh_helpers import connect_config
 
 from armhand.client.monitor import entity_paths as paths
-from armhand.client.monitor.synthetic_cell import SyntheticCell
+from armhand.tools.synthetic_cell import SyntheticCell
 from armhand.runtime import Node
 from armhand.schemas import KeySpace
 

@@ -1,6 +1,7 @@
 """armhand wire contract: every message, command and reply, the key space and the codec.
 
-Plain MessagePack decodes everything here; ``decode`` validates on the way in."""
+Plain MessagePack decodes everything here; ``decode`` validates on the way in. The key
+space, with its identity keys (a contract extension), is in ``keys``."""
 
 from armhand.schemas.codec import DEFAULT_MAX_PAYLOAD, BadRequest, decode, decode_plain, encode, ops_of, refusal
 from armhand.schemas.common import ERROR_CODES, SCHEMA_VERSION, Message, Refusal, Reply

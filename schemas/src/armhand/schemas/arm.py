@@ -15,7 +15,8 @@ AccelPercent = Annotated[int, Meta(ge=1, le=400, description="percent, 1..400 (1
 Spd = Annotated[float, Meta(gt=0, le=3500, description="linear tool speed, mm/s, up to 3500")]
 TimeoutS = Annotated[float, Meta(gt=0, le=3600, description="seconds")]
 ClientId = Annotated[str, Meta(min_length=1, max_length=64, pattern=r"^[A-Za-z0-9_.-]+$",
-                                description="a client's id, as in its lease token P/lease/<id>")]
+                                description="a client's id, as in its lease token P/lease/<id> "
+                                            "(P/lease/<identity>/<id> when sent on an identity key)")]
 LeaseClient = Annotated[
     str,
     Meta(min_length=1, max_length=64, pattern=r"^[A-Za-z0-9_.-]+$",

@@ -1,4 +1,13 @@
-"""The Zenoh key space (system.md section 2), built from a configurable prefix."""
+"""The Zenoh key space (system.md section 2), built from a configurable prefix.
+
+Contract extension, identity keys: a caller the router authenticated (certificate CN under
+mTLS, user name under user/password) sends its arm and hand commands on
+`P/<device>/cmd/as/<identity>` (same payloads and replies as `P/<device>/cmd`) and declares
+its motion-lease token on `P/lease/<identity>/<client>`. The router's ACL lets only that
+subject use keys carrying its identity, so the device server can take the caller's
+identity from the key a request arrived on. The plain `P/<device>/cmd` and
+`P/lease/<client>` stay for anonymous (unsecured, single-machine) use. `<identity>` is one
+key chunk matching IDENTITY_PATTERN."""
 
 from __future__ import annotations
 
@@ -9,6 +18,24 @@ DEFAULT_PREFIX = "armhand"
 _CHUNK = re.compile(r"^[A-Za-z0-9_.-]+$")
 SERVICES = ("arm", "hand", "kin", "coord")
 KIN_QUERIES = ("arm/fk", "arm/ik", "arm/duration", "hand/fk", "hand/ik", "system/fk")
+# Devices whose commands have identity keys (the coordinator acts under its own identity).
+IDENTITY_DEVICES = ("arm", "hand")
+IDENTITY_PATTERN = r"^[A-Za-z0-9][A-Za-z0-9_.-]*$"
+_IDENTITY = re.compile(IDENTITY_PATTERN)
+_IDENTITY_MAX = 64
+
+
+def check_identity(identity: str) -> str:
+    """`identity` if it is a usable identity chunk, else ValueError saying why."""
+    if not isinstance(identity, str) or not identity:
+        raise ValueError(f"identity {identity!r} is empty; an identity is a certificate CN or a user name")
+    if len(identity) > _IDENTITY_MAX or not _IDENTITY.match(identity):
+        raise ValueError(
+            f"identity {identity!r} is not one key chunk: it must start with a letter or digit and hold only "
+            f"letters, digits, '_', '.', '-' (at most {_IDENTITY_MAX}); an identity is the certificate CN or "
+            "user name the router authenticates"
+        )
+    return identity
 
 
 @dataclass(frozen=True)
@@ -81,6 +108,17 @@ class KeySpace:
 
     def lease(self, client: str = "*") -> str:
         return self._k("lease", client)
+
+    def cmd_as(self, device: str, identity: str) -> str:
+        """`P/<device>/cmd/as/<identity>`: commands sent under an authenticated identity.
+        identity "*" gives the key expression a server declares for all of them."""
+        if device not in IDENTITY_DEVICES:
+            raise ValueError(f"no identity keys for {device!r}; devices with them: {', '.join(IDENTITY_DEVICES)}")
+        return self._k(device, "cmd", "as", identity if identity == "*" else check_identity(identity))
+
+    def lease_of(self, identity: str, client: str = "*") -> str:
+        """`P/lease/<identity>/<client>`: the lease token of `client` under `identity`."""
+        return self._k("lease", identity if identity == "*" else check_identity(identity), client)
 
     @property
     def everything(self) -> str:

@@ -4,6 +4,8 @@
         await cell.arm.cntl(True)
         await cell.arm.mov([300, 0, 400, 180, 0, 180])
         await cell.hand.move(J, ms=800)
+
+`identity=` (also on BlockingCell) acts under that identity: see connection.py.
 """
 
 from __future__ import annotations
@@ -28,9 +30,14 @@ class Cell:
         self.coord = CoordClient(self.connection)
 
     @classmethod
-    async def open(cls, timeout: float = 10.0, **network: Any) -> Cell:
-        """network: prefix, connect, listen, multicast_scouting, zenoh_config, mode."""
-        return cls(await open_node(**network), timeout)
+    async def open(cls, timeout: float = 10.0, *, identity: str | None = None, **network: Any) -> Cell:
+        """network: prefix, connect, listen, multicast_scouting, zenoh_config, mode, name.
+        identity: act under it (default: env ARMHAND_IDENTITY, else the Zenoh config's)."""
+        return cls(await open_node(identity=identity, **network), timeout)
+
+    @property
+    def identity(self) -> str | None:
+        return self.node.identity
 
     def close(self) -> None:
         self.node.close()

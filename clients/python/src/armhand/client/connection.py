@@ -1,12 +1,18 @@
 """A client's connection to the cell: one Zenoh session, requests with decoded replies.
 
-`Cell` is the async API; `BlockingCell` (blocking.py) wraps it for scripts and notebooks."""
+`Cell` is the async API; `BlockingCell` (blocking.py) wraps it for scripts and notebooks.
+
+The identity a connection acts under (`open_node(identity=...)`, else env ARMHAND_IDENTITY,
+else the user name or certificate CN of its Zenoh config) picks the keys: with one, arm and
+hand commands go to P/<device>/cmd/as/<identity> and lease tokens to
+P/lease/<identity>/<id>; without, to the plain keys."""
 
 from __future__ import annotations
 
 from typing import Any
 
 from armhand.runtime import Node
+from armhand.runtime.identity import resolve
 from armhand.runtime.zenoh_config import build_config
 from armhand.schemas import DEFAULT_PREFIX, KeySpace, decode_plain, encode
 
@@ -31,6 +37,7 @@ class Connection:
     def __init__(self, node: Node, timeout: float = 10.0) -> None:
         self.node = node
         self.keys = node.keys
+        self.identity = node.identity
         self.timeout = timeout
         # Set while this connection holds a motion lease (client/lease.py): moves then carry
         # it as `client`, which is how the servers tell the holder's moves from others'.
@@ -50,9 +57,12 @@ async def open_node(
     zenoh_config: str | None = None,
     mode: str | None = None,
     name: str = "client",
+    identity: str | None = None,
 ) -> Node:
+    """A client node; `identity` as in the module docstring (ValueError if not one key chunk)."""
     config = build_config(
         connect=connect, listen=listen, multicast_scouting=multicast_scouting,
         config_file=zenoh_config, mode=mode,
     )  # fmt: skip
-    return await Node.open(config, KeySpace(prefix), name)
+    keys = KeySpace(prefix)
+    return await Node.open(config, keys, name, identity=resolve(identity, config))

@@ -1,5 +1,6 @@
-"""What the arm and hand clients share: commands on P/<device>/cmd, the latest state from
-P/<device>/state, and subscriptions to states and events."""
+"""What the arm and hand clients share: commands on P/<device>/cmd (P/<device>/cmd/as/<identity>
+when the connection has an identity), the latest state from P/<device>/state, and
+subscriptions to states and events."""
 
 from __future__ import annotations
 
@@ -15,7 +16,8 @@ class DeviceClient:
     def __init__(self, connection: Connection, device: str) -> None:
         self._c = connection
         keys = connection.keys
-        self._cmd_key = getattr(keys, f"{device}_cmd")
+        identity = connection.identity
+        self._cmd_key = keys.cmd_as(device, identity) if identity else getattr(keys, f"{device}_cmd")
         self._state_key = getattr(keys, f"{device}_state")
         self._event_key = getattr(keys, f"{device}_event")
         self._latest: dict[str, Any] | None = None

@@ -1,11 +1,12 @@
-"""Exclusive motion control (issue 8 item 4): hold the arm's and the hand's motion lease.
+"""Exclusive motion control: hold the arm's and the hand's motion lease.
 
     async with lease(cell, "operator-1"):
         await cell.arm.mvj(q)          # carries client="operator-1"
         await cell.hand.move(J)
 
-The liveliness token P/lease/<id> is the dead-man switch: if this process dies or loses
-its link, Zenoh withdraws the token and both servers stop their device and free the lease.
+The liveliness token P/lease/<id> (P/lease/<identity>/<id> when the connection has an
+identity, see connection.py) is the dead-man switch: if this process dies or loses its
+link, Zenoh withdraws the token and both servers stop their device and free the lease.
 While the block runs, this connection's moves carry `client=<id>`; others' are refused
 `forbidden`. `stop` stays open to everyone."""
 
@@ -25,7 +26,8 @@ async def lease(cell: Cell, client_id: str | None = None, devices: tuple[str, ..
     connection = cell.connection
     client_id = client_id or connection.node.run_id
     # The token first: the servers refuse an acquire whose token they cannot see.
-    token = connection.node.declare_token(connection.keys.lease(client_id))
+    keys, identity = connection.keys, connection.identity
+    token = connection.node.declare_token(keys.lease_of(identity, client_id) if identity else keys.lease(client_id))
     held: list[str] = []
     try:
         for device in devices:

@@ -10,16 +10,17 @@ from armhand.arm.arm_line import DEFAULT_ANSWER_MARGIN_S, DEFAULT_MOVE_GAP_S
 from armhand.arm.server import ArmServer
 from armhand.runtime import Node, run_service
 from armhand.runtime.serial_link import LineFraming
-from armhand.runtime.zenoh_config import settings_from_args
+from armhand.runtime.zenoh_config import add_require_identity_argument, require_identity_from_args, settings_from_args
 
 HELP = "arm device server (CR1 over RS-232)"
-DESCRIPTION = f"""Serve the RV-2A arm on Zenoh: ArmState on P/arm/state, commands on P/arm/cmd,
-events on P/arm/event, liveliness P/alive/arm.
+DESCRIPTION = f"""Serve the RV-2A arm on Zenoh: ArmState on P/arm/state, commands on P/arm/cmd and
+P/arm/cmd/as/<identity> (the caller's authenticated identity), events on P/arm/event,
+liveliness P/alive/arm.
 
 The port is a serial device (/dev/ttyUSB0) or a simulator's pseudo-terminal
 (`armhand sim cr1 --link /tmp/cr1`). The controller must be in MODE AUTO (Ext.).
 Settings may also come from the [arm] table of --config (keys: port, baud, framing,
-state_hz, move_gap_ms, answer_margin_ms); flags win.
+state_hz, move_gap_ms, answer_margin_ms, require_identity); flags win.
 
 The state is polled with DSTATE every cycle and JPOSF while the arm moves (once a second
 when it stands still), as fast as the line allows: at 9600 8E2 the line carries about 30
@@ -38,6 +39,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--answer-margin-ms", type=float,
                         help=f"time the controller may take beyond the wire time before an answer counts as "
                              f"missing (default {DEFAULT_ANSWER_MARGIN_S * 1000:.0f})")
+    add_require_identity_argument(parser, "arm")
 
 
 def _setting(args: argparse.Namespace, settings: dict, name: str, default):
@@ -58,13 +60,14 @@ def run(args: argparse.Namespace) -> int:
         state_hz = _setting(args, settings, "state_hz", None)
         move_gap_s = float(_setting(args, settings, "move_gap_ms", DEFAULT_MOVE_GAP_S * 1000)) / 1000
         margin_s = float(_setting(args, settings, "answer_margin_ms", DEFAULT_ANSWER_MARGIN_S * 1000)) / 1000
+        require_identity = require_identity_from_args(args, settings)
     except (OSError, ValueError) as error:
         print(f"armhand serve arm: {error}", file=sys.stderr)
         return 2
 
     async def main(node: Node, stop: asyncio.Event) -> None:
         server = ArmServer(node, port, baud=baud, framing=framing, state_hz=state_hz,
-                           move_gap_s=move_gap_s, answer_margin_s=margin_s)
+                           move_gap_s=move_gap_s, answer_margin_s=margin_s, require_identity=require_identity)
         await server.run(stop)
 
     return run_service(args, "arm", main)

@@ -37,12 +37,15 @@ __all__ = ["ArmServer"]
 
 # Ops that only read: no `accepted` event for them (a monitor polling get_state would flood it).
 _QUERIES = (msg.GetState, msg.GetPosition, msg.GetFlag, msg.GetJoints, msg.WaitStop)
+# What an anonymous caller may still send when identities are required: stop and the reads.
+_OPEN_OPS = ops_of(msg.Stop, *_QUERIES)
 
 
 class ArmServer:
     def __init__(self, node: Node, port: str, *, baud: int = 9600, framing: str = "8E2",
                  state_hz: float | None = None, move_gap_s: float = DEFAULT_MOVE_GAP_S,
-                 answer_margin_s: float = DEFAULT_ANSWER_MARGIN_S, robot: RV2A | None = None) -> None:
+                 answer_margin_s: float = DEFAULT_ANSWER_MARGIN_S, robot: RV2A | None = None,
+                 require_identity: bool = False) -> None:
         self.node = node
         self.robot = robot if robot is not None else default_rv2a()
         self.framing = LineFraming.parse(baud, framing)
@@ -59,7 +62,8 @@ class ArmServer:
         self.motions = ArmMotions(self.requests, self.model, self.tracker, self.mirror, self.robot)
         self._state_pub = node.publisher(node.keys.arm_state)
         self._event_pub = node.publisher(node.keys.arm_event, reliable=True)
-        self.lease = MotionLease(node, "arm", self._lease_lost, emit=self.emit)
+        self.lease = MotionLease(node, "arm", self._lease_lost, emit=self.emit, require_identity=require_identity,
+                                 open_ops=_OPEN_OPS)
         c = self.commands
         self._handlers = {
             msg.Cntl: c.cntl, msg.Servo: c.servo, msg.Stop: c.stop, msg.Reset: c.reset,
@@ -78,7 +82,8 @@ class ArmServer:
         # be the slow one.
         await asyncio.to_thread(warmup)
         self.lease.start()
-        self.node.serve(self.node.keys.arm_cmd, self.handle, msg.ArmCommand, ops=ops_of(*msg.ARM_COMMANDS))
+        self.node.serve(self.node.keys.arm_cmd, self.handle, msg.ArmCommand, ops=ops_of(*msg.ARM_COMMANDS),
+                        identity_key=self.node.keys.cmd_as("arm", "*"))
         tasks = [asyncio.create_task(self.line.run()), asyncio.create_task(self.poller.run())]
         try:
             await stop.wait()
@@ -136,8 +141,8 @@ class ArmServer:
         try:
             if handler is None:
                 raise Refused("bad_request", f"op {op!r} is not served by the arm")
-            if kind in msg.MOTION_COMMANDS:  # before anything reaches the line
-                self.lease.check(command.client, op)
+            # Who may send this (identity, lease), before anything reaches the line.
+            self.lease.admit(op, getattr(command, "client", None), motion=kind in msg.MOTION_COMMANDS)
             result = await handler(command)
         except ControllerRefused as refusal:
             self.emit("error", refusal.message, level="error", op=op, data={"code": refusal.code, "no": refusal.no})
@@ -151,7 +156,7 @@ class ArmServer:
             self._defer(self.publish_state)  # after the reply, like the events
         return result
 
-    # -- motion lease (issue 8 item 4; the logic is in runtime.motion_lease) -------------------
+    # -- motion lease (the logic is in runtime.motion_lease) ----------------------------------
 
     async def _acquire(self, command: msg.Acquire) -> dict:
         return await self.lease.acquire(command.client)

@@ -22,7 +22,8 @@ from armhand.schemas import decode_plain, encode
 SYNC_LEAD_S = 0.35
 WAIT_MARGIN_S = 10.0
 # The coordinator's motion-lease id: while a sequence runs it holds both devices' lease, so
-# that if the coordinator dies (its token P/lease/coordinator goes) both servers stop.
+# that if the coordinator dies (its token goes: P/lease/<identity>/coordinator, or
+# P/lease/coordinator without an identity) both servers stop.
 LEASE_CLIENT = "coordinator"
 _HAND_MOTION_OPS = ("move", "move_pulses")
 
@@ -35,13 +36,19 @@ class Aborted(Exception):
 
 
 class Runner:
-    def __init__(self, node: Node, on_progress: Callable[[int], None]) -> None:
+    """`identity`: the coordinator's own (certificate CN or user name); with one, the devices'
+    commands go to P/<device>/cmd/as/<identity>, which the router lets only it use."""
+
+    def __init__(self, node: Node, on_progress: Callable[[int], None], identity: str | None = None) -> None:
         self.node = node
-        self.keys = node.keys
+        self.keys = keys = node.keys
+        self.identity = identity
         self._on_progress = on_progress
+        self.cmd_keys = {d: keys.cmd_as(d, identity) if identity else getattr(keys, f"{d}_cmd") for d in ("arm", "hand")}
+        self.lease_token = keys.lease_of(identity, LEASE_CLIENT) if identity else keys.lease(LEASE_CLIENT)
 
     async def _call(self, device: str, command: dict[str, Any], timeout: float = 10.0) -> dict[str, Any]:
-        key = self.keys.arm_cmd if device == "arm" else self.keys.hand_cmd
+        key = self.cmd_keys[device]
         try:
             return decode_plain(await self.node.request(key, encode(command), timeout=timeout))
         except Refused as error:

@@ -16,10 +16,10 @@ from typing import Any
 import msgspec
 import numpy as np
 
-from armhand.client.sequence_file import read_sequence_document
 from armhand.coordinator.cell_config import CellConfig
 from armhand.kinematics import matrix_to_xyzabc, xyzabc_to_matrix
 from armhand.schemas.coord import Sequence
+from armhand.schemas.documents import read_sequence_document
 
 
 class SequenceError(ValueError):

@@ -11,14 +11,18 @@ from armhand.coordinator.cell_config import CellConfigError, load_cell_config
 from armhand.coordinator.service import Coordinator
 from armhand.kinematics import warmup
 from armhand.runtime import Node, run_service
-from armhand.runtime.zenoh_config import settings_from_args
+from armhand.runtime.zenoh_config import identity_from_args, settings_from_args
 
 HELP = "coordinator (synchronised arm+hand sequences)"
 DESCRIPTION = """Run sequences of synchronised arm+hand steps: P/coord/cmd (run, stop, status),
 progress on P/coord/state, events on P/coord/event. Named poses, hand shapes, grasp
 offsets and camera extrinsics come from the cell file (--cell; default: the packaged
 cell.toml). Stored sequences: `pick` / `pick:<label>` (pick-and-place of what vision sees)
-and every .toml/.json in --sequences DIR (by file name)."""
+and every .toml/.json in --sequences DIR (by file name).
+
+The coordinator acts under its own identity: --identity, else the user name or certificate
+CN of its Zenoh config; with one, its arm and hand commands go to P/<device>/cmd/as/<identity>
+and its lease token is P/lease/<identity>/coordinator."""
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -30,7 +34,8 @@ def run(args: argparse.Namespace) -> int:
     settings = settings_from_args(args, "coord")
     try:
         cell = load_cell_config(args.cell or settings.get("cell"))
-    except (OSError, CellConfigError) as error:
+        identity = identity_from_args(args)
+    except (OSError, ValueError, CellConfigError) as error:
         print(f"armhand serve coord: {error}", file=sys.stderr)
         return 2
     sequences = args.sequences or (Path(settings["sequences"]) if "sequences" in settings else None)
@@ -40,6 +45,7 @@ def run(args: argparse.Namespace) -> int:
     warmup()
 
     async def main(node: Node, stop: asyncio.Event) -> None:
-        await Coordinator(node, cell, sequences).run(stop)
+        node.log.info("identity", identity=identity)
+        await Coordinator(node, cell, sequences, identity=identity).run(stop)
 
     return run_service(args, "coord", main)

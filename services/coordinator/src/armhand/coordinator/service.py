@@ -1,6 +1,10 @@
 """The coordinator: `P/coord/cmd` (run, stop, status), progress on `P/coord/state`, events on
 `P/coord/event`. It watches the devices' liveliness and events: losing the arm or the hand,
-an alarm or a device error mid-sequence aborts the run and stops both devices."""
+an alarm or a device error mid-sequence aborts the run and stops both devices.
+
+It acts under its own identity (`identity`: its certificate CN or user name, see
+armhand.runtime.identity) when it has one: its arm and hand commands and its lease token
+then use the identity keys, which the router's ACL lets only the coordinator use."""
 
 from __future__ import annotations
 
@@ -13,7 +17,7 @@ import numpy as np
 
 from armhand.coordinator.cell_config import CellConfig
 from armhand.coordinator.planning import ArmStart, PlannedStep, Planner
-from armhand.coordinator.runner import LEASE_CLIENT, Aborted, Runner
+from armhand.coordinator.runner import Aborted, Runner
 from armhand.coordinator.sequences import SequenceError, load_sequence, pick_and_place
 from armhand.coordinator.vision import VisionTracker
 from armhand.kinematics.motion import MotionParams
@@ -28,14 +32,15 @@ DEVICES = ("arm", "hand")
 
 
 class Coordinator:
-    def __init__(self, node: Node, cell: CellConfig, sequences_dir: Path | None = None) -> None:
+    def __init__(self, node: Node, cell: CellConfig, sequences_dir: Path | None = None, *,
+                 identity: str | None = None) -> None:
         self.node = node
         self.keys = node.keys
         self.cell = cell
         self.sequences_dir = sequences_dir
         self.vision = VisionTracker(cell)
         self.planner = Planner(cell, self.vision)
-        self.runner = Runner(node, self._progress)
+        self.runner = Runner(node, self._progress, identity)
         self.state = CoordState()
         self.alive: set[str] = set()
         self.arm_state: dict[str, Any] | None = None
@@ -53,7 +58,7 @@ class Coordinator:
         node.subscribe(keys.hand_event, self._on_device_event)
         node.watch_alive(keys.alive("*"), self._on_alive)
         # The dead-man token for the motion lease the coordinator takes while a sequence runs.
-        node.declare_token(keys.lease(LEASE_CLIENT))
+        node.declare_token(self.runner.lease_token)
         node.serve(keys.coord_cmd, self.handle, CoordCommand, ops=ops_of(*COORD_COMMANDS))
         try:
             while not stop.is_set():
@@ -158,7 +163,7 @@ class Coordinator:
 
     async def _hand_limits(self) -> tuple[np.ndarray, np.ndarray]:
         try:
-            reply = decode_plain(await self.node.request(self.keys.hand_cmd, encode({"op": "limits"}), timeout=3.0))
+            reply = decode_plain(await self.node.request(self.runner.cmd_keys["hand"], encode({"op": "limits"}), timeout=3.0))
         except (NoService, RequestTimeout, Refused) as error:
             raise Refused("not_ready", f"the hand server did not give its joint ranges: {error}") from None
         return np.array(reply["lo"], dtype=float), np.array(reply["hi"], dtype=float)

@@ -10,15 +10,16 @@ from armhand.hand.calibration import CalibrationError
 from armhand.hand.calibration_file import load_calibration
 from armhand.hand.server import DEFAULT_MS, HandServer
 from armhand.runtime import Node, run_service
-from armhand.runtime.zenoh_config import settings_from_args
+from armhand.runtime.zenoh_config import add_require_identity_argument, require_identity_from_args, settings_from_args
 
 HELP = "hand device server (SSC-32 over serial)"
-DESCRIPTION = """Serve the TALOS hand on Zenoh: HandState on P/hand/state, commands on P/hand/cmd,
-events on P/hand/event, liveliness P/alive/hand.
+DESCRIPTION = """Serve the TALOS hand on Zenoh: HandState on P/hand/state, commands on P/hand/cmd and
+P/hand/cmd/as/<identity> (the caller's authenticated identity), events on P/hand/event,
+liveliness P/alive/hand.
 
 The port is a serial device (/dev/ttyUSB0) or a simulator's pseudo-terminal
 (`armhand sim ssc32 --link /tmp/ssc32`). Settings may also come from the [hand] table of
---config (keys: port, baud, calibration, state_hz, default_ms); flags win."""
+--config (keys: port, baud, calibration, state_hz, default_ms, require_identity); flags win."""
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -27,6 +28,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--calibration", metavar="FILE", help="hand calibration TOML (default: the packaged TALOS file)")
     parser.add_argument("--state-hz", type=float, help="maximum HandState rate (default 100)")
     parser.add_argument("--default-ms", type=int, help=f"move duration when a move gives none (default {DEFAULT_MS})")
+    add_require_identity_argument(parser, "hand")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -37,6 +39,7 @@ def run(args: argparse.Namespace) -> int:
             print("armhand serve hand: give --port (or port in the [hand] table of --config)", file=sys.stderr)
             return 2
         calibration = load_calibration(args.calibration or settings.get("calibration"))
+        require_identity = require_identity_from_args(args, settings)
     except (OSError, ValueError, CalibrationError) as error:
         print(f"armhand serve hand: {error}", file=sys.stderr)
         return 2
@@ -47,6 +50,7 @@ def run(args: argparse.Namespace) -> int:
             baud=args.baud or settings.get("baud", 115200),
             state_hz=args.state_hz or settings.get("state_hz", 100.0),
             default_ms=args.default_ms or settings.get("default_ms", DEFAULT_MS),
+            require_identity=require_identity,
         )  # fmt: skip
         await server.run(stop)
 

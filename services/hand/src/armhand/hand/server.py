@@ -32,11 +32,13 @@ from armhand.schemas.events import Event
 QP_RESOLUTION_US = 10
 POLL_CHUNK = 8  # channels per QP exchange: at 115200 a command waits <= ~4 ms for the line
 DEFAULT_MS = 1000
+# What an anonymous caller may still send when identities are required: stop and the reads.
+_OPEN_OPS = ops_of(msg.HandStop, msg.HandWaitStop, msg.HandGetState, msg.HandLimits)
 
 
 class HandServer:
     def __init__(self, node: Node, port: str, calibration: HandCalibration, *, baud: int = 115200,
-                 state_hz: float = 100.0, default_ms: int = DEFAULT_MS) -> None:
+                 state_hz: float = 100.0, default_ms: int = DEFAULT_MS, require_identity: bool = False) -> None:
         self.node = node
         self.cal = calibration
         self.channels = tuple(sorted(calibration.channels))
@@ -55,13 +57,15 @@ class HandServer:
         self._stop_generation = 0
         self._state_pub = node.publisher(node.keys.hand_state)
         self._event_pub = node.publisher(node.keys.hand_event, reliable=True)
-        self.lease = MotionLease(node, "hand", self._lease_lost, emit=self.emit)
+        self.lease = MotionLease(node, "hand", self._lease_lost, emit=self.emit, require_identity=require_identity,
+                                 open_ops=_OPEN_OPS)
 
     # -- lifecycle ----------------------------------------------------------------------
 
     async def run(self, stop: asyncio.Event) -> None:
         self.lease.start()
-        self.node.serve(self.node.keys.hand_cmd, self.handle, msg.HandCommand, ops=ops_of(*msg.HAND_COMMANDS))
+        self.node.serve(self.node.keys.hand_cmd, self.handle, msg.HandCommand, ops=ops_of(*msg.HAND_COMMANDS),
+                        identity_key=self.node.keys.cmd_as("hand", "*"))
         tasks = [asyncio.create_task(self.link.run()), asyncio.create_task(self._poll_forever())]
         try:
             await stop.wait()
@@ -184,8 +188,9 @@ class HandServer:
     # -- commands -----------------------------------------------------------------------
 
     async def handle(self, command: Any) -> Any:
-        if isinstance(command, msg.Move | msg.MovePulses):  # before anything reaches the line
-            self.lease.check(command.client, type(command).__struct_config__.tag)
+        # Who may send this (identity, lease), before anything reaches the line.
+        self.lease.admit(type(command).__struct_config__.tag, getattr(command, "client", None),
+                         motion=isinstance(command, msg.Move | msg.MovePulses))
         if isinstance(command, msg.Move):
             return await self.move(command)
         if isinstance(command, msg.MovePulses):

@@ -10,6 +10,12 @@ the controller's q (devices.md 1.2).
     solutions = arm.ik(T)            # (8, 6), row = FL1, NaN rows where unreachable
 """
 
+# Before any kernel module: numba decides where its cache goes when a kernel is decorated, and
+# raises if it finds nowhere (a home-less service user, a read-only install).
+from ._numba_cache import ensure_cache_dir
+
+ensure_cache_dir()
+
 from .arm import RV2A, default_rv2a
 from .arm_description import ArmDescription
 from .arm_hand import ArmHand

@@ -4,7 +4,11 @@ Zenoh's Python API is synchronous and its callbacks run on Zenoh's threads. Ever
 here hands work to the event loop with ``call_soon_threadsafe`` and never blocks a Zenoh
 thread. Queryables run a coroutine per query and send exactly one reply, whatever the
 handler does: ``reply`` for a result, ``reply_err`` for a refusal, ``internal`` (with the
-traceback logged) when the handler raises."""
+traceback logged) when the handler raises.
+
+A command queryable served with an ``identity_key`` (``P/<device>/cmd/as/*``) is declared
+on that key too, and its handler runs with ``armhand.runtime.identity.CALLER`` set to the
+identity the query's key carries (None on the plain key)."""
 
 from __future__ import annotations
 
@@ -18,12 +22,16 @@ import msgspec
 import zenoh
 
 from armhand.runtime.errors import NoService, Refused, RequestTimeout
+from armhand.runtime.identity import CALLER
 from armhand.runtime.logs import EventLog
 from armhand.runtime.publisher import StampedPublisher
 from armhand.schemas import DEFAULT_MAX_PAYLOAD, BadRequest, KeySpace, decode, encode, refusal
 from armhand.schemas.common import Refusal
+from armhand.schemas.keys import check_identity
 
 Handler = Callable[[Any], Awaitable[Any]]
+# The caller's identity from the key a query arrived on (None: anonymous), or Refused.
+CallerOf = Callable[[str], str | None]
 SampleHandler = Callable[[str, bytes], None]
 AliveHandler = Callable[[str, bool], None]
 
@@ -33,10 +41,14 @@ _REFUSAL = msgspec.msgpack.Decoder(Refusal)
 class Node:
     """A process's Zenoh session plus the asyncio bridge to it."""
 
-    def __init__(self, session: zenoh.Session, keys: KeySpace, name: str, loop: asyncio.AbstractEventLoop) -> None:
+    def __init__(self, session: zenoh.Session, keys: KeySpace, name: str, loop: asyncio.AbstractEventLoop,
+                 *, identity: str | None = None) -> None:
         self.session = session
         self.keys = keys
         self.name = name
+        # The identity this process acts under (its certificate CN or user name), None when
+        # anonymous: clients send on identity keys with it (armhand.runtime.identity).
+        self.identity = identity
         self.run_id = secrets.token_hex(6)
         self.log = EventLog(name)
         self._loop = loop
@@ -48,10 +60,10 @@ class Node:
         self.answer_clock: Callable[[float, float], None] | None = None
 
     @classmethod
-    async def open(cls, config: zenoh.Config, keys: KeySpace, name: str) -> Node:
+    async def open(cls, config: zenoh.Config, keys: KeySpace, name: str, *, identity: str | None = None) -> Node:
         loop = asyncio.get_running_loop()
         session = await loop.run_in_executor(None, zenoh.open, config)
-        return cls(session, keys, name, loop)
+        return cls(session, keys, name, loop, identity=identity)
 
     # -- outgoing -----------------------------------------------------------------------
 
@@ -147,17 +159,42 @@ class Node:
         *,
         ops: tuple[str, ...] = (),
         max_bytes: int = DEFAULT_MAX_PAYLOAD,
+        identity_key: str | None = None,
     ) -> zenoh.Queryable:
-        """Declare a queryable; `handler(command)` is awaited on the event loop."""
+        """Declare a queryable; `handler(command)` is awaited on the event loop.
 
-        def on_query(query: zenoh.Query) -> None:  # Zenoh thread
-            received_at = time.monotonic()
-            payload = query.payload.to_bytes() if query.payload is not None else None
-            if not self._call_soon(self._start_answer, query, payload, handler, kind, ops, max_bytes, received_at):
-                query.reply_err(refusal("not_ready", f"{self.name} is shutting down"))
-                query.drop()
+        With `identity_key` (a key expression ending in `/*`, e.g. `P/arm/cmd/as/*`) it is
+        declared there too: the handler then sees the caller's identity via
+        `armhand.runtime.identity.caller()`. A query whose key is a wildcard, or whose
+        identity chunk is not a valid identity, is refused `forbidden` unhandled, and every
+        query still gets exactly one reply (a wildcard covering both keys is answered by
+        the plain one only)."""
 
-        return self._declare_queryable(key, on_query)
+        def declare(on_key: str, caller_of: CallerOf, answered_elsewhere: Callable[[str], bool] | None = None):
+            def on_query(query: zenoh.Query) -> None:  # Zenoh thread
+                if answered_elsewhere is not None and answered_elsewhere(str(query.key_expr)):
+                    query.drop()  # finalise without a reply: the other queryable gives the one reply
+                    return
+                received_at = time.monotonic()
+                payload = query.payload.to_bytes() if query.payload is not None else None
+                if not self._call_soon(self._start_answer, query, payload, handler, kind, ops, max_bytes, received_at,
+                                       caller_of):
+                    query.reply_err(refusal("not_ready", f"{self.name} is shutting down"))
+                    query.drop()
+
+            return self._declare_queryable(on_key, on_query)
+
+        if identity_key is None:
+            return declare(key, _anonymous)
+        plain_caller, as_caller = _identity_callers(key, identity_key)
+        plain = zenoh.KeyExpr(key)
+
+        def covers_plain(query_key: str) -> bool:  # only a wildcard query reaches both queryables
+            return ("*" in query_key or "$" in query_key) and zenoh.KeyExpr(query_key).intersects(plain)
+
+        queryable = declare(key, plain_caller)
+        declare(identity_key, as_caller, covers_plain)
+        return queryable
 
     def serve_pure(
         self,
@@ -195,13 +232,15 @@ class Node:
         self._declared.append(queryable)
         return queryable
 
-    def _start_answer(self, query, payload, handler, kind, ops, max_bytes, received_at) -> None:
-        task = self._loop.create_task(self._answer(query, payload, handler, kind, ops, max_bytes, received_at))
+    def _start_answer(self, query, payload, handler, kind, ops, max_bytes, received_at, caller_of) -> None:
+        task = self._loop.create_task(self._answer(query, payload, handler, kind, ops, max_bytes, received_at, caller_of))
         self._in_flight.add(task)
         task.add_done_callback(self._in_flight.discard)
 
-    async def _answer(self, query, payload, handler, kind, ops, max_bytes, received_at) -> None:
+    async def _answer(self, query, payload, handler, kind, ops, max_bytes, received_at, caller_of) -> None:
         try:
+            # Set in this query's own task: concurrent queries each see their own caller.
+            CALLER.set(caller_of(str(query.key_expr)))
             command = decode(payload, kind, max_bytes=max_bytes, ops=ops)
             result = await handler(command)
             ok, body = True, encode(_with_ok(result))
@@ -284,6 +323,32 @@ class Node:
                 pass
         self._declared.clear()
         self.session.close()
+
+
+def _anonymous(_key: str) -> None:
+    return None
+
+
+def _identity_callers(key: str, identity_key: str) -> tuple[CallerOf, CallerOf]:
+    """What the plain and the identity queryable make of the key a query arrived on."""
+    if not identity_key.endswith("/*"):
+        raise ValueError(f"identity key {identity_key!r} must end in '/*' (the identity chunk)")
+    stem = identity_key[:-1]
+    usage = f"send commands on {key} or {stem}<your identity>"
+
+    def plain_caller(query_key: str) -> None:
+        if query_key != key:
+            raise Refused("forbidden", f"{query_key} is a wildcard, not a command key; {usage}")
+        return None
+
+    def as_caller(query_key: str) -> str:
+        chunk = query_key[len(stem):] if query_key.startswith(stem) else ""
+        try:
+            return check_identity(chunk)
+        except ValueError:
+            raise Refused("forbidden", f"{query_key} does not name one identity; {usage}") from None
+
+    return plain_caller, as_caller
 
 
 def _with_ok(result: Any) -> Any:

@@ -11,6 +11,8 @@ from typing import Any
 
 import zenoh
 
+from armhand.runtime.identity import ENV as IDENTITY_ENV
+from armhand.runtime.identity import config_is_secured, resolve
 from armhand.schemas import DEFAULT_PREFIX, KeySpace
 
 
@@ -35,6 +37,10 @@ def add_arguments(parser: argparse.ArgumentParser, *, with_defaults: bool = True
                        help="Zenoh json5 config file; the flags above are applied on top of it")
     group.add_argument("--zenoh-mode", choices=("peer", "client", "router"), default=default(None),
                        help="Zenoh mode (default: the config file's, else peer)")
+    group.add_argument("--identity", metavar="NAME", default=default(os.environ.get(IDENTITY_ENV) or None),
+                       help="act under this identity: commands go to P/<device>/cmd/as/NAME and lease tokens to "
+                            "P/lease/NAME/<id> (default: env ARMHAND_IDENTITY, else the user name or certificate "
+                            "CN of the Zenoh config; none: anonymous). The router's ACL decides whether it is yours")
     parser.add_argument("--config", type=Path, metavar="FILE", default=default(None), help="TOML service settings")
     parser.add_argument("--log-level", choices=("debug", "info", "warning", "error"), default=default("info"),
                         help="log level (default info)")
@@ -84,3 +90,32 @@ def settings_from_args(args: argparse.Namespace, section: str) -> dict[str, Any]
     if not isinstance(table, dict):
         raise ValueError(f"{args.config}: [{section}] must be a table")
     return table
+
+
+def identity_from_args(args: argparse.Namespace, config: zenoh.Config | None = None) -> str | None:
+    """The identity this command acts under: --identity (or env ARMHAND_IDENTITY), else the
+    one its Zenoh config authenticates as, else None (anonymous). ValueError if unusable."""
+    config = config if config is not None else config_from_args(args)
+    return resolve(getattr(args, "identity", None), config)
+
+
+def add_require_identity_argument(parser: argparse.ArgumentParser, section: str) -> None:
+    """--require-identity / --no-require-identity for a device server."""
+    parser.add_argument("--require-identity", action=argparse.BooleanOptionalAction, default=None,
+                        help="take from anonymous callers (the plain P/<device>/cmd) only stop and reads; the rest "
+                             "must come on P/<device>/cmd/as/<identity> (default: on when this server's Zenoh config "
+                             f"is secured by mTLS or user/password; also require_identity in the [{section}] table)")
+
+
+def require_identity_from_args(args: argparse.Namespace, settings: dict[str, Any],
+                               config: zenoh.Config | None = None) -> bool:
+    """The flag, else the settings' `require_identity`, else whether the Zenoh config is secured."""
+    flag = getattr(args, "require_identity", None)
+    if flag is not None:
+        return bool(flag)
+    if "require_identity" in settings:
+        value = settings["require_identity"]
+        if not isinstance(value, bool):
+            raise ValueError(f"require_identity must be true or false, not {value!r}")
+        return value
+    return config_is_secured(config if config is not None else config_from_args(args))

@@ -1,7 +1,8 @@
 """What the one-shot commands (`armhand arm|hand|kin ...`) share: opening the client from
 the common flags, running one request, and printing refusals the same way.
 
-Exit codes: 0 done, 1 refused (the reason on stderr), 3 the service is not reachable."""
+Exit codes: 0 done, 1 refused (the reason on stderr), 2 unusable settings (e.g. the identity),
+3 the service is not reachable."""
 
 from __future__ import annotations
 
@@ -18,13 +19,14 @@ from armhand.runtime import NoService, Refused, RequestTimeout, logs
 
 EXIT_REFUSED = 1
 EXIT_NO_SERVICE = 3
+EXIT_USAGE = 2
 
 
 async def open_cell(args: argparse.Namespace, name: str = "cli") -> Cell:
     node = await open_node(
         prefix=args.prefix, connect=args.connect, listen=args.listen,
         multicast_scouting=not args.no_multicast_scouting, zenoh_config=args.zenoh_config,
-        mode=args.zenoh_mode, name=name,
+        mode=args.zenoh_mode, name=name, identity=getattr(args, "identity", None),
     )  # fmt: skip
     return Cell(node)
 
@@ -34,7 +36,11 @@ def run_with_cell(args: argparse.Namespace, action: Callable[[Cell], Awaitable[A
     logs.configure(args.log_level)
 
     async def main() -> int:
-        cell = await open_cell(args)
+        try:
+            cell = await open_cell(args)
+        except ValueError as error:  # an identity (flag, env or certificate CN) that is not one key chunk
+            print(f"armhand: {error}", file=sys.stderr)
+            return EXIT_USAGE
         try:
             result = await action(cell)
             return int(result or 0)

@@ -39,7 +39,7 @@ def run(args: argparse.Namespace) -> int:
             print(json.dumps(await cell.coord.status(), indent=2))
             return 0
         if args.sequence.endswith((".toml", ".json")):
-            from armhand.client.sequence_file import read_sequence_document
+            from armhand.schemas.documents import read_sequence_document
 
             accepted = await cell.coord.run(sequence=read_sequence_document(args.sequence))
         else:

@@ -122,7 +122,13 @@ def show(query: str, reply: dict) -> None:
 
 
 def _local(method: str, body: dict) -> dict:
-    from armhand.kinematics.service import KinematicsService
+    # armhand-kinematics is not a dependency of the client: a host without it asks the service.
+    try:
+        from armhand.kinematics.service import KinematicsService
+    except ImportError as error:
+        print(f"armhand kin --local needs armhand-kinematics: pip install armhand-kinematics "
+              f"(or leave out --local to ask the kinematics service) ({error})", file=sys.stderr)
+        raise SystemExit(2) from None
     from armhand.runtime import Refused
     from armhand.schemas import decode, encode, kin
 

@@ -15,7 +15,7 @@ def _listing(prefix: tuple[str, ...] = ()) -> str:
     chosen = [c for c in COMMANDS if c.words[: len(prefix)] == prefix]
     width = max(len(c.name) for c in chosen)
     for command in chosen:
-        status = "" if command.available() else f"   [not built yet: issue {command.issue}]"
+        status = "" if command.available() else f"   [needs {command.distribution}]"
         lines.append(f"  {command.name:<{width}}  {command.help}{status}")
     return "\n".join(lines)
 
@@ -59,13 +59,13 @@ def main(argv: list[str] | None = None) -> int:
         print(f"armhand: unknown command {argv[0]!r}\n\n{_usage()}", file=sys.stderr)
         return 2
     if not command.available():
-        print(
-            f"armhand {command.name}: not built yet (issue {command.issue}), or its distribution "
-            f"{command.distribution} is not installed on this machine.",
-            file=sys.stderr,
-        )
+        print(command.missing(), file=sys.stderr)
         return 2
-    module = importlib.import_module(command.module)
+    try:
+        module = importlib.import_module(command.module)
+    except ImportError as error:  # a dependency of the command's distribution is absent here
+        print(f"{command.missing()} ({error})", file=sys.stderr)
+        return 2
     args = _parser(command, module).parse_args(argv[used:])
     try:
         return int(module.run(args) or 0)

@@ -10,9 +10,12 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import signal
+import stat
 import sys
 import threading
+from pathlib import Path
 
 import zenoh
 
@@ -27,9 +30,15 @@ DESCRIPTION = """Run a Zenoh router until Ctrl-C / SIGTERM.
 
 The mode is always router (a file saying otherwise is overridden, with a warning). --listen,
 --connect and --no-multicast-scouting replace the file's values. Prints the endpoints it
-listens on (as the router's admin space reports them), then the hosts as they come and go."""
+listens on (as the router's admin space reports them), then the hosts as they come and go.
+
+With user/password authentication (transport/auth/usrpwd/dictionary_file) it refuses to
+start while the dictionary holds an empty or placeholder password (the template
+deploy/security/users.txt ships "change-me-..." ones) or is readable by group or others."""
 
 DEFAULT_LISTEN = "tcp/0.0.0.0:7447"
+# Placeholders of the shipped templates (deploy/security/users.txt, the usrpwd.json5 files).
+TEMPLATE_MARKERS = ("change-me", "changeme")
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -46,7 +55,41 @@ def _build(args: argparse.Namespace) -> zenoh.Config:
     config.insert_json5("mode", '"router"')
     if not json.loads(config.get_json("listen/endpoints") or "[]"):
         config.insert_json5("listen/endpoints", json.dumps([DEFAULT_LISTEN]))
+    check_passwords(config)
     return config
+
+
+def _placeholder(password: str) -> bool:
+    return not password.strip() or any(marker in password.lower() for marker in TEMPLATE_MARKERS)
+
+
+def check_passwords(config: zenoh.Config) -> None:
+    """ValueError unless the user/password secrets are real and private: every password of the
+    dictionary file set and not a template placeholder, the file readable by its owner only,
+    and the router's own login (used to reach another router), if any, not a placeholder."""
+    usrpwd = json.loads(config.get_json("transport/auth/usrpwd") or "null") or {}
+    own = usrpwd.get("password")
+    if usrpwd.get("user") and (own is None or _placeholder(own)):
+        raise ValueError("transport/auth/usrpwd/password (this router's own login) is empty or a template "
+                         "placeholder: set a real one, or remove user/password if the router connects to no other")
+    if not usrpwd.get("dictionary_file"):
+        return
+    path = Path(usrpwd["dictionary_file"])
+    try:
+        mode = stat.S_IMODE(os.stat(path).st_mode)
+        lines = path.read_text().splitlines()
+    except OSError as error:
+        raise ValueError(f"cannot read the password dictionary {path}: {error.strerror}") from None
+    if mode & 0o077:
+        raise ValueError(f"the password dictionary {path} is mode {mode:04o}, open to group or others: "
+                         f"make it readable by the router's user only (chmod 600 {path})")
+    weak = [line.split(":", 1)[0] for line in lines
+            if line.strip() and (":" not in line or _placeholder(line.split(":", 1)[1]))]
+    if weak:
+        raise ValueError(f"the password dictionary {path} has an empty or placeholder password for "
+                         f"{', '.join(weak)}: give each user a real password (and the same in its usrpwd.json5)")
+    if not any(line.strip() for line in lines):
+        raise ValueError(f"the password dictionary {path} is empty: nobody could log in")
 
 
 def _locators(session: zenoh.Session, config: zenoh.Config) -> list[str]:

@@ -20,6 +20,7 @@ loads it. The parts:
     sinks           native viewer, web viewer, remote viewer and file sinks
     session         one monitoring session: Zenoh subscriptions -> pipeline -> sinks
     monitor_command, record_command   `armhand monitor`, `armhand record`
-    synthetic_cell  a stand-in publisher of the cell's traffic (bench, tests)
-    bench           `armhand bench monitor`
+
+(`armhand bench monitor` and the stand-in publisher of the cell's traffic it measures with
+are in armhand-tools.)
 """

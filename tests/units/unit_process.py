@@ -1,0 +1,148 @@
+"""A service started from its unit file as systemd would start it, without systemd: the unit's
+own ExecStart= and Environment=, its specifiers, User=/Group=/SupplementaryGroups=,
+NoNewPrivileges=, UMask=, MemoryDenyWriteExecute=, CapabilityBoundingSet= (empty), the
+directories of CacheDirectory=/StateDirectory=/ConfigurationDirectory= with the owner and mode
+systemd gives them and the variables it sets, a private TMPDIR for PrivateTmp=, the working
+directory /, and systemd's clean environment.
+
+What needs systemd itself (mount namespaces, device cgroups, seccomp, restarts) is not
+emulated: `systemd-analyze verify` and the static tests cover those settings. Each host of
+the lab is a folder standing for its root: `<host>/etc/armhand` replaces /etc/armhand,
+`<host>/var/cache` and `<host>/var/lib` are %C and %S."""
+
+from __future__ import annotations
+
+import os
+import pwd
+import signal
+import subprocess
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+from service_user import as_user, clean_env
+from unit_files import Unit, environment, exec_argv
+
+LAUNCHER = Path(__file__).with_name("unit_launch.py")
+INSTALL_BIN = "/opt/armhand/bin/"
+CONFIG_DIR = "/etc/armhand/"
+
+
+def wait_until(predicate, timeout: float, what: str, interval: float = 0.05):
+    deadline = time.monotonic() + timeout
+    while True:
+        value = predicate()
+        if value:
+            return value
+        if time.monotonic() > deadline:
+            raise TimeoutError(f"{what}: not within {timeout:.0f} s")
+        time.sleep(interval)
+
+
+@dataclass
+class Host:
+    """One lab host: a folder standing for its root."""
+
+    name: str
+    root: Path
+
+    def __post_init__(self) -> None:
+        for path in (self.etc, self.root / "var" / "cache", self.root / "var" / "lib", self.root / "tmp"):
+            path.mkdir(parents=True, exist_ok=True)
+            path.chmod(0o755)
+
+    @property
+    def etc(self) -> Path:
+        return self.root / "etc" / "armhand"
+
+    @property
+    def roots(self) -> dict[str, str]:
+        """What %C, %S and %E mean on this host (systemd's /var/cache, /var/lib, /etc)."""
+        return {"C": str(self.root / "var" / "cache"), "S": str(self.root / "var" / "lib"), "E": str(self.root / "etc")}
+
+
+# (setting, specifier of its root, variable systemd sets, owned by the service user)
+DIRECTORIES = (("CacheDirectory", "C", "CACHE_DIRECTORY", True), ("StateDirectory", "S", "STATE_DIRECTORY", True),
+               ("ConfigurationDirectory", "E", "CONFIGURATION_DIRECTORY", False))
+
+
+def unit_directories(unit: Unit, host: Host, user: pwd.struct_passwd) -> dict[str, str]:
+    """Make the unit's directories as systemd does before ExecStart; their variables."""
+    env = {}
+    for setting, root, variable, owned in DIRECTORIES:
+        names = [name for value in unit.values("Service", setting) for name in value.split()]
+        if not names:
+            continue
+        mode = int(unit.value("Service", f"{setting}Mode", "0755"), 8)
+        paths = []
+        for name in names:
+            path = Path(host.roots[root]) / name
+            path.mkdir(parents=True, exist_ok=True)
+            if owned:
+                os.chown(path, user.pw_uid, user.pw_gid)
+            path.chmod(mode)
+            paths.append(str(path))
+        env[variable] = ":".join(paths)
+    return env
+
+
+class ServiceProcess:
+    """One unit's service process, its output in `<log_dir>/<name>.log`."""
+
+    def __init__(self, name: str, unit: Unit, host: Host, bin_dir: Path, user: pwd.struct_passwd, log_dir: Path,
+                 replace: dict[str, str] | None = None):
+        """`replace`: further text to change in the argv (e.g. a fixed port the unit names)."""
+        self.name, self.unit, self.host = name, unit, host
+        if unit.value("Service", "User") is None:
+            raise ValueError(f"{unit.name} has no User=: it would run as root")
+        env = clean_env(user) | environment(unit, host.roots) | unit_directories(unit, host, user)
+        if unit.flag("Service", "PrivateTmp"):
+            tmp = host.root / "tmp" / unit.name
+            tmp.mkdir(exist_ok=True)
+            tmp.chmod(0o1777)
+            env["TMPDIR"] = str(tmp)
+        argv = [self._localize(word, bin_dir) for word in exec_argv(unit, host.roots, env)]
+        for old, new in (replace or {}).items():
+            if not any(old in word for word in argv):
+                raise ValueError(f"{unit.name}: ExecStart has no {old!r} to replace")
+            argv = [word.replace(old, new) for word in argv]
+        launcher = [str(bin_dir / "python"), "-I", "-S", str(LAUNCHER), "--umask", unit.value("Service", "UMask", "0022")]
+        if unit.flag("Service", "MemoryDenyWriteExecute"):
+            launcher.append("--memory-deny-write-execute")
+        groups = [g for value in unit.values("Service", "SupplementaryGroups") for g in value.split()]
+        self.argv = as_user([*launcher, "--", *argv], user, groups, no_new_privs=unit.flag("Service", "NoNewPrivileges"))
+        self.env = env
+        self.log_path = log_dir / f"{name}.log"
+        self.process: subprocess.Popen | None = None
+
+    def _localize(self, word: str, bin_dir: Path) -> str:
+        return word.replace(INSTALL_BIN, f"{bin_dir}/").replace(CONFIG_DIR, f"{self.host.etc}/")
+
+    def start(self) -> ServiceProcess:
+        with open(self.log_path, "wb") as log:
+            self.process = subprocess.Popen(self.argv, env=self.env, cwd="/", stdin=subprocess.DEVNULL, stdout=log,
+                                            stderr=subprocess.STDOUT, start_new_session=True)
+        return self
+
+    def running(self) -> bool:
+        return self.process is not None and self.process.poll() is None
+
+    def log(self) -> str:
+        return self.log_path.read_text(errors="replace") if self.log_path.exists() else ""
+
+    def terminate(self) -> None:
+        """systemctl stop: SIGTERM (KillSignal=) to the main process."""
+        if self.running():
+            self.process.send_signal(signal.SIGTERM)
+
+    def wait(self, timeout: float) -> int | None:
+        """The exit status, or None if it had to be killed after `timeout` (TimeoutStopSec=)."""
+        try:
+            return self.process.wait(timeout)
+        except subprocess.TimeoutExpired:
+            os.killpg(self.process.pid, signal.SIGKILL)
+            self.process.wait()
+            return None
+
+    def stop_timeout(self) -> float:
+        return float(self.unit.value("Service", "TimeoutStopSec", "90").rstrip("s"))

@@ -1,0 +1,185 @@
+"""The walkthrough's machines as network-namespace hosts that run deploy/README.md's lines.
+
+Each machine is a namespace with its own view of the paths the README names: its role's venv
+(built from the wheels, tests/install/roles.py) at /opt/armhand, and its own /etc/armhand,
+/etc/systemd/system, /var/lib/armhand and /var/cache/armhand, bind-mounted inside the
+`ip netns exec` mount namespace of every command. The README's lines then run as written.
+
+What a test machine cannot do for real is stood in for, and only that:
+  - `python3 -m venv` / `pip install` / `uv build`: the role venvs and wheels already built
+    (the test checks the lines name exactly the role's distributions);
+  - `systemctl enable --now UNIT`: the unit's ExecStart, as its User, with its Environment,
+    NoNewPrivileges and state/cache directories, the way systemd starts it;
+  - `sudoedit services.toml`: the admin's edit, pointing the port at a simulator;
+  - the serial devices: `armhand sim cr1|ssc32` on ptys owned by group dialout."""
+
+from __future__ import annotations
+
+import configparser
+import os
+import pwd
+import shlex
+import shutil
+import subprocess
+from pathlib import Path
+
+from deploy_netns.netns_hosts import Topology
+from deploy_netns.netns_process import HostProcess, run_once
+from walkthrough_script import Step
+
+# The paths a lab host has of its own, as the README uses them.
+HOST_PATHS = ("/opt/armhand", "/etc/armhand", "/etc/systemd/system", "/var/lib/armhand", "/var/cache/armhand")
+SYSTEMD_DIRS = {"StateDirectory": "/var/lib", "CacheDirectory": "/var/cache", "ConfigurationDirectory": "/etc"}
+SYSTEMD_ENV = {"StateDirectory": "STATE_DIRECTORY", "CacheDirectory": "CACHE_DIRECTORY",
+               "ConfigurationDirectory": "CONFIGURATION_DIRECTORY"}
+
+
+def ensure_mount_points() -> list[Path]:
+    """Create the README's paths in the root namespace where missing (bind targets must
+    exist); returns the ones made, for remove_mount_points."""
+    made = []
+    for path in map(Path, HOST_PATHS):
+        if not path.exists():
+            path.mkdir(parents=True)
+            made.append(path)
+    return made
+
+
+def remove_mount_points(made: list[Path]) -> None:
+    for path in reversed(made):
+        try:
+            path.rmdir()  # empty: nothing was written through to the real machine
+        except OSError:
+            pass
+
+
+class Machine:
+    """One lab machine: a namespace host, its role's venv and its own directories."""
+
+    def __init__(self, topology: Topology | None, name: str, venv: Path | None, root: Path) -> None:
+        self.topology, self.name, self.venv = topology, name, venv
+        self.root = root / name
+        self.home = self.root / "home"
+        self.home.mkdir(parents=True, exist_ok=True)
+        self.own = {path: self.root / path.strip("/").replace("/", "-") for path in HOST_PATHS}
+        for path, source in self.own.items():
+            if path != "/opt/armhand":
+                source.mkdir(parents=True, exist_ok=True)
+        self.cwd = "~"
+        self.processes: list[HostProcess] = []
+        self.env = {"PATH": "/opt/armhand/bin:/usr/local/sbin:/usr/local/bin:/usr/sbin:/usr/bin:/sbin:/bin",
+                    "HOME": str(self.home), "USER": "root", "LOGNAME": "root", "PYTHONUNBUFFERED": "1",
+                    "LANG": "C.UTF-8"}
+
+    def path(self, inside: str) -> Path:
+        """Where a path the machine sees (/etc/armhand/...) lives on the real disk."""
+        for mount, source in self.own.items():
+            if inside == mount or inside.startswith(mount + "/"):
+                return source / inside[len(mount):].lstrip("/")
+        return Path(inside.replace("~", str(self.home), 1) if inside.startswith("~") else inside)
+
+    def _argv(self, script: str) -> list[str]:
+        binds = "".join(f"mount --bind {shlex.quote(str(source))} {path}\n"
+                        for path, source in self.own.items() if path != "/opt/armhand")
+        if self.venv is not None:
+            binds += f"mount --bind {shlex.quote(str(self.venv))} /opt/armhand\n"
+        body = f"set -e\n{binds}cd {self.cwd}\n{script}"
+        argv = ["bash", "-c", body]
+        return self.topology.exec_argv(self.name, argv) if self.topology else ["unshare", "--mount", *argv]
+
+    def run(self, script: str, timeout: float = 60.0) -> subprocess.CompletedProcess:
+        return run_once(self._argv(script), timeout=timeout, env=self.env)
+
+    def start(self, label: str, script: str) -> HostProcess:
+        process = HostProcess(f"{self.name}: {label}", self._argv(f"exec {script}"), self.env)
+        self.processes.append(process)
+        return process
+
+    def stop_all(self) -> None:
+        for process in reversed(self.processes):
+            process.stop()
+        self.processes.clear()
+
+    # -- what systemd would do ------------------------------------------------------------
+
+    def start_unit(self, unit: str) -> HostProcess:
+        """`systemctl start UNIT` for a unit installed in this machine's /etc/systemd/system."""
+        name, _, instance = unit.removesuffix(".service").partition("@")
+        path = self.path(f"/etc/systemd/system/{name}{'@' if instance else ''}.service")
+        parser = configparser.ConfigParser(strict=False, interpolation=None)
+        parser.optionxform = str
+        parser.read(path)
+        service = parser["Service"]
+
+        def expand(text: str) -> str:
+            return (text.replace("%%", "\0").replace("%i", instance).replace("%C", "/var/cache")
+                    .replace("%S", "/var/lib").replace("%E", "/etc").replace("\0", "%"))
+
+        user = service.get("User", "root")
+        account = pwd.getpwnam(user)
+        env = {"PATH": "/usr/local/bin:/usr/bin:/bin", "LANG": "C.UTF-8", "USER": user, "LOGNAME": user}
+        for key, base in SYSTEMD_DIRS.items():
+            for directory in service.get(key, "").split():
+                inside = f"{base}/{directory}"
+                real = self.path(inside)
+                real.mkdir(parents=True, exist_ok=True)
+                if key != "ConfigurationDirectory":
+                    os.chown(real, account.pw_uid, account.pw_gid)
+                env[SYSTEMD_ENV[key]] = inside
+        for line in service.get("Environment", "").splitlines():
+            for assignment in shlex.split(expand(line)):
+                key, _, value = assignment.partition("=")
+                env[key] = value
+        exec_start = expand(service["ExecStart"]).lstrip("-@+")
+        flags = ["--reuid", user, "--regid", str(account.pw_gid), "--init-groups"]
+        if service.get("NoNewPrivileges", "no") in ("yes", "true"):
+            flags.append("--no-new-privs")
+        environment = " ".join(shlex.quote(f"{k}={v}") for k, v in env.items())
+        return self.start(unit, f"setpriv {' '.join(flags)} env -i {environment} {exec_start}")
+
+
+def serial_device(machine: Machine, simulator: str, link: Path) -> HostProcess:
+    """A simulated controller on a pty reachable as LINK, owned root:dialout 0660 like a
+    USB serial adapter, so the service user (in dialout) may open it."""
+    process = machine.start(f"sim {simulator}", f"/opt/armhand/bin/armhand sim {simulator} --link {shlex.quote(str(link))}")
+    process.wait_for(lambda line: "simulator on" in line, timeout=120)
+    device = os.path.realpath(link)
+    shutil.chown(device, group="dialout")
+    os.chmod(device, 0o660)
+    return process
+
+
+def translate(machine: Machine, step: Step) -> str | None:
+    """The shell line to run for STEP on MACHINE, or None when a stand-in handles it."""
+    words = step.words
+    if words and words[0] == "sudo":
+        words = words[1:]
+        if words[:1] == ["-u"]:
+            words = ["runuser", "-u", words[1], "--", *words[2:]]
+    if not words:
+        return None
+    if words[0] == "cd":
+        machine.cwd = words[1] if len(words) > 1 else "~"
+        return None
+    if words[0] == "useradd":
+        if _user_exists(words[-1]):
+            return None  # the namespaces share one user database: made by an earlier machine
+    return " ".join(_shell_word(w) for w in words)
+
+
+def _shell_word(word: str) -> str:
+    """Quote a word again for bash, keeping what the README means the shell to expand
+    (~ at the start, $VARIABLES)."""
+    if word.startswith("~"):
+        return word
+    if "$" in word:
+        return '"' + word.replace('"', '\\"') + '"'
+    return shlex.quote(word)
+
+
+def _user_exists(name: str) -> bool:
+    try:
+        pwd.getpwnam(name)
+    except KeyError:
+        return False
+    return True

@@ -1,0 +1,1 @@
+"""`armhand bench load`: the simulated cell under subscribers and commanding clients (`run`)."""
