@@ -25,6 +25,7 @@ ROOTS = {"C": "/var/cache", "S": "/var/lib", "E": "/etc"}
 TEMPLATES = {
     "services.toml": "hosts/*/services.toml",
     "zenoh.json5": "hosts/*/routed.json5",
+    **{f"zenoh-{service}.json5": "hosts/*/routed.json5" for service in ("arm", "hand", "kin", "coord")},
     "router.json5": "router.json5",
 }
 

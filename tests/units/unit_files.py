@@ -65,12 +65,12 @@ def parse_into(unit: Unit, path: Path) -> None:
         unit.sections[section].setdefault(key, []).append(value)
 
 
-def load(name: str) -> Unit:
-    """A unit by name, from deploy/systemd: an instance reads its template and the drop-ins of
-    both (`armhand-serve@.service.d/`, `armhand-serve@arm.service.d/`)."""
+def load(name: str, directory: Path = SYSTEMD) -> Unit:
+    """A unit by name, from deploy/systemd (or a host's /etc/systemd/system): an instance reads
+    its template and the drop-ins of both (`armhand-serve@.service.d/`, `armhand-serve@arm.service.d/`)."""
     template = re.sub(r"@[^.]*\.", "@.", name)
-    unit = Unit(name, [SYSTEMD / template])
-    dropins = [p for d in dict.fromkeys((template, name)) for p in (SYSTEMD / f"{d}.d").glob("*.conf")]
+    unit = Unit(name, [directory / template])
+    dropins = [p for d in dict.fromkeys((template, name)) for p in (directory / f"{d}.d").glob("*.conf")]
     unit.files += sorted(dropins, key=lambda p: p.name)
     for path in unit.files:
         parse_into(unit, path)

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import grp
 import os
+import shutil
 import subprocess
 import sys
 import threading
@@ -117,13 +118,15 @@ class Lab:
         self.simulators: list[Simulator] = []
 
     def host(self, name: str, zenoh_from: str | None = None, services_from: str | None = None) -> Host:
-        """Host `name` with /etc/armhand/zenoh.json5 (deploy/hosts/<zenoh_from>/routed.json5, the
+        """Host `name` with /etc/armhand/zenoh.json5 and zenoh-<service>.json5 (deploy/hosts/<zenoh_from>/routed.json5, the
         router at this lab's port) and services.toml (deploy/hosts/<services_from>/, the
         simulators' ptys for /dev/ttyUSB0)."""
         host = self.hosts[name] = Host(name, self.root / name)
         if zenoh_from:
             localized(DEPLOY / "hosts" / zenoh_from / "routed.json5", host.etc / "zenoh.json5",
                       {"router.lab:7447": f"127.0.0.1:{self.port}"})
+            for service in ("arm", "hand", "kin", "coord"):  # armhand-serve@<service> reads its own
+                shutil.copyfile(host.etc / "zenoh.json5", host.etc / f"zenoh-{service}.json5")
         if services_from:
             link = self.links["ssc32" if services_from == "hand-pc" else "cr1"]
             localized(DEPLOY / "hosts" / services_from / "services.toml", host.etc / "services.toml",

@@ -126,7 +126,9 @@ class Walkthrough:
         assert result.returncode == 0, f"{name}$ {step.line} -> {result.returncode}\n{result.stdout}\n{result.stderr}"
 
     def _run(self, machine: Machine, line: str, name: str, step):
-        if name != "operator" or any(m == "operator" for m, _, _ in self.results):
+        first_look = name == "operator" and " state " in f" {line} " and not any(
+            m == "operator" and " state " in f" {l} " for m, l, _ in self.results)
+        if not first_look:
             return machine.run(line, timeout=240)
         # The operator's first look waits for the cell to come up, as a person would: on a
         # fresh host every service compiles its kernels first (tens of seconds on 2 cores).
@@ -177,10 +179,12 @@ def test_the_walkthrough_runs_as_written(walkthrough):
     for step in lab.steps:
         if step.machine not in ("build", "ca") and not lab.certificates_given:
             lab.give_certificates()
+        began = time.monotonic()
         try:
             lab.run_step(step.machine, step)
         except AssertionError as error:
             raise AssertionError(f"{error}\n{lab.dump()}") from None
+        print(f"{time.monotonic() - began:6.1f} s  {step.machine}$ {step.line}")
     operator = [(line, result) for machine, line, result in lab.results if machine == "operator"]
     pick = next(result for line, result in operator if "coord run pick" in line)
     assert "done" in pick.stdout, pick.stdout

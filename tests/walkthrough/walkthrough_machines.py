@@ -15,9 +15,9 @@ What a test machine cannot do for real is stood in for, and only that:
 
 from __future__ import annotations
 
-import configparser
 import os
 import pwd
+import re
 import shlex
 import shutil
 import subprocess
@@ -25,13 +25,19 @@ from pathlib import Path
 
 from deploy_netns.netns_hosts import Topology
 from deploy_netns.netns_process import HostProcess, run_once
+from sibling_modules import sibling_module
 from walkthrough_script import Step
+
+unit_files = sibling_module("units", "unit_files")
+service_user = sibling_module("units", "service_user")
+kernel_cache = sibling_module("units", "kernel_cache")
 
 # The paths a lab host has of its own, as the README uses them.
 HOST_PATHS = ("/opt/armhand", "/etc/armhand", "/etc/systemd/system", "/var/lib/armhand", "/var/cache/armhand")
 SYSTEMD_DIRS = {"StateDirectory": "/var/lib", "CacheDirectory": "/var/cache", "ConfigurationDirectory": "/etc"}
 SYSTEMD_ENV = {"StateDirectory": "STATE_DIRECTORY", "CacheDirectory": "CACHE_DIRECTORY",
                "ConfigurationDirectory": "CONFIGURATION_DIRECTORY"}
+ROOTS = {"C": "/var/cache", "S": "/var/lib", "E": "/etc"}
 
 
 def ensure_mount_points() -> list[Path]:
@@ -102,40 +108,29 @@ class Machine:
 
     # -- what systemd would do ------------------------------------------------------------
 
-    def start_unit(self, unit: str) -> HostProcess:
-        """`systemctl start UNIT` for a unit installed in this machine's /etc/systemd/system."""
-        name, _, instance = unit.removesuffix(".service").partition("@")
-        path = self.path(f"/etc/systemd/system/{name}{'@' if instance else ''}.service")
-        parser = configparser.ConfigParser(strict=False, interpolation=None)
-        parser.optionxform = str
-        parser.read(path)
-        service = parser["Service"]
-
-        def expand(text: str) -> str:
-            return (text.replace("%%", "\0").replace("%i", instance).replace("%C", "/var/cache")
-                    .replace("%S", "/var/lib").replace("%E", "/etc").replace("\0", "%"))
-
-        user = service.get("User", "root")
-        account = pwd.getpwnam(user)
-        env = {"PATH": "/usr/local/bin:/usr/bin:/bin", "LANG": "C.UTF-8", "USER": user, "LOGNAME": user}
+    def start_unit(self, name: str) -> HostProcess:
+        """`systemctl start NAME` for a unit installed in this machine's /etc/systemd/system:
+        its ExecStart as its User, with its Environment, groups, NoNewPrivileges and the
+        state/cache directories systemd makes (and their variables)."""
+        unit = unit_files.load(f"{name}.service", self.path("/etc/systemd/system"))
+        user = pwd.getpwnam(unit.value("Service", "User", "root"))
+        env = service_user.clean_env(user)
         for key, base in SYSTEMD_DIRS.items():
-            for directory in service.get(key, "").split():
-                inside = f"{base}/{directory}"
-                real = self.path(inside)
+            for directory in unit.values("Service", key):
+                real = self.path(f"{base}/{directory}")
                 real.mkdir(parents=True, exist_ok=True)
                 if key != "ConfigurationDirectory":
-                    os.chown(real, account.pw_uid, account.pw_gid)
-                env[SYSTEMD_ENV[key]] = inside
-        for line in service.get("Environment", "").splitlines():
-            for assignment in shlex.split(expand(line)):
-                key, _, value = assignment.partition("=")
-                env[key] = value
-        exec_start = expand(service["ExecStart"]).lstrip("-@+")
-        flags = ["--reuid", user, "--regid", str(account.pw_gid), "--init-groups"]
-        if service.get("NoNewPrivileges", "no") in ("yes", "true"):
-            flags.append("--no-new-privs")
+                    os.chown(real, user.pw_uid, user.pw_gid)
+                env[SYSTEMD_ENV[key]] = f"{base}/{directory}"
+        env |= unit_files.environment(unit, ROOTS)
+        if "NUMBA_CACHE_DIR" in env and self.venv is not None:
+            # What the first start leaves there, made in seconds (tests/units/kernel_cache.py).
+            kernel_cache.seed(self.venv / "bin" / "python", self.path(env["NUMBA_CACHE_DIR"]), user)
+        groups = [g for line in unit.values("Service", "SupplementaryGroups") for g in line.split()]
+        argv = service_user.as_user(unit_files.exec_argv(unit, ROOTS, env), user, groups,
+                                    no_new_privs=unit.flag("Service", "NoNewPrivileges"))
         environment = " ".join(shlex.quote(f"{k}={v}") for k, v in env.items())
-        return self.start(unit, f"setpriv {' '.join(flags)} env -i {environment} {exec_start}")
+        return self.start(name, f"env -i {environment} {shlex.join(argv)}")
 
 
 def serial_device(machine: Machine, simulator: str, link: Path) -> HostProcess:
@@ -150,31 +145,26 @@ def serial_device(machine: Machine, simulator: str, link: Path) -> HostProcess:
 
 
 def translate(machine: Machine, step: Step) -> str | None:
-    """The shell line to run for STEP on MACHINE, or None when a stand-in handles it."""
+    """The line to run for STEP on MACHINE, as the README wrote it (bash reads it: quotes,
+    globs, ~ and $VARIABLES as a user's shell would), or None when nothing is to run."""
+    line = step.line.strip()
+    if step.background:
+        line = re.sub(r"&\s*(#.*)?$", "", line).rstrip()
     words = step.words
-    if words and words[0] == "sudo":
+    if words[:1] == ["sudo"]:
         words = words[1:]
         if words[:1] == ["-u"]:
-            words = ["runuser", "-u", words[1], "--", *words[2:]]
+            line = re.sub(r"^sudo\s+-u\s+(\S+)\s+", r"runuser -u \1 -- ", line)
+        else:
+            line = re.sub(r"^sudo\s+", "", line)
     if not words:
         return None
     if words[0] == "cd":
         machine.cwd = words[1] if len(words) > 1 else "~"
         return None
-    if words[0] == "useradd":
-        if _user_exists(words[-1]):
-            return None  # the namespaces share one user database: made by an earlier machine
-    return " ".join(_shell_word(w) for w in words)
-
-
-def _shell_word(word: str) -> str:
-    """Quote a word again for bash, keeping what the README means the shell to expand
-    (~ at the start, $VARIABLES)."""
-    if word.startswith("~"):
-        return word
-    if "$" in word:
-        return '"' + word.replace('"', '\\"') + '"'
-    return shlex.quote(word)
+    if words[0] == "useradd" and _user_exists(words[-1]):
+        return None  # the namespaces share one user database: made by an earlier machine
+    return line
 
 
 def _user_exists(name: str) -> bool:
