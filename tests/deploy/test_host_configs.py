@@ -57,7 +57,8 @@ def test_every_machine_has_its_files_and_a_second_identity_its_own_folder():
 def test_zenoh_config_loads_and_detects_a_vanished_host_fast(identity, variant):
     config = zenoh.Config.from_file(str(config_file(identity, variant)))
     lease_ms, keep_alive = _get(config, "transport/link/tx/lease"), _get(config, "transport/link/tx/keep_alive")
-    assert lease_ms <= 1000 and keep_alive >= 3  # notes.md: lease 1000 -> ~0.8 s, budget 1.5 s
+    # A lease of 1000 ms notices a frozen host in about 0.8 s: inside the 1.5 s budget.
+    assert lease_ms <= 1000 and keep_alive >= 3
     if variant == "lan":
         assert _get(config, "mode") == "peer" and _get(config, "scouting/multicast/enabled") is True
         return

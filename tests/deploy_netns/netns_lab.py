@@ -17,11 +17,11 @@ from __future__ import annotations
 import json
 import os
 import sys
-import time
 import tomllib
 from pathlib import Path
 
 from netns_hosts import Topology
+from polling import wait_until  # noqa: F401  (netns_cell and the tests take it from here)
 from netns_process import HostProcess, run_once
 
 REPO = Path(__file__).resolve().parents[2]
@@ -166,13 +166,3 @@ class Lab:
         """The recent output of every process (for a failure's message)."""
         return "\n".join(f"--- {p.name} (pid {p.pid}, rc {p.process.poll()})\n{p.tail(15)}" for p in self.processes)
 
-
-def wait_until(predicate, timeout: float, interval: float = 0.05, what: str = "condition"):
-    deadline = time.monotonic() + timeout
-    while True:
-        value = predicate()
-        if value:
-            return value
-        if time.monotonic() > deadline:
-            raise TimeoutError(f"{what} not reached within {timeout} s")
-        time.sleep(interval)

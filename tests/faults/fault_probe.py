@@ -14,7 +14,7 @@ from armhand.runtime import Node
 from armhand.schemas import encode
 from armhand.tools.load.counted_request import counted_request
 
-# issue 9: every fault is seen in the state within this
+# The budget for a line fault: every fault is seen in the state within this
 DETECTION_BUDGET_S = 1.5
 
 

@@ -1,4 +1,4 @@
-"""The arm server meeting every fault the CR1 simulator can raise (issue 9 item 1): each
+"""The arm server meeting every fault the CR1 simulator can raise: each
 is seen in the state within 1.5 s and says what happened, the request pending when it
 struck gets exactly one reply (timeout, not_ready or device_error), and the server
 recovers by itself once the fault clears. One cell for all faults, in turn."""

@@ -1,4 +1,4 @@
-"""A line fault on one device while a synchronised sequence runs (issue 9 item 1): the
+"""A line fault on one device while a synchronised sequence runs: the
 coordinator aborts with the reason and the other device is stopped; once the fault
 clears the cell runs again. One cell, the faults in turn."""
 

@@ -1,4 +1,4 @@
-"""The hand server meeting every fault the SSC-32 simulator can raise (issue 9 item 1): each
+"""The hand server meeting every fault the SSC-32 simulator can raise: each
 is seen in the state within 1.5 s and says what happened, the move pending when it struck
 gets exactly one reply, and the server recovers by itself once the fault clears."""
 

@@ -1,4 +1,4 @@
-"""kill -9 of each service while the cell moves (issue 9 item 1): the rest detects it
+"""kill -9 of each service while the cell moves: the rest detects it
 through liveliness and stops safely; restarting the killed service restores the cell
 without restarting the others. One cell, the arm, hand and coordinator services killed in
 turn."""

@@ -1,4 +1,4 @@
-"""TALOS calibration, wiring and usable ranges (devices.md 3.2, 4.3-4.5)."""
+"""TALOS calibration, wiring and usable ranges."""
 
 import math
 
@@ -8,7 +8,7 @@ import pytest
 from armhand.hand.calibration import CalibrationError, round_half_away
 from armhand.hand.calibration_file import default_calibration, load_calibration
 
-# devices.md 4.4: (finger, joint) -> (pulse at 0 deg, pulse at 90 deg); 4.3: channel.
+# The lab's calibration: (finger, joint) -> (pulse at 0 deg, pulse at 90 deg); wiring: channel.
 CALIBRATION = {
     (1, 2): (1300, 300), (1, 3): (2100, 1050), (1, 4): (2050, 1000),
     (2, 2): (1800, 800), (2, 3): (2000, 950), (2, 4): (2190, 1190),

@@ -1,5 +1,5 @@
 """Hostile commands against the arm server and its CR1 simulator over a real pty, through a
-real Zenoh session (issue 9 item 2): exactly one reply, a known code and never `internal`,
+real Zenoh session: exactly one reply, a known code and never `internal`,
 the server still answers afterwards, and a command the server itself refuses (bad_request,
 out_of_range, unreachable, forbidden: checked before the wire) puts no line on the serial
 link. Controller refusals (busy, not_ready, device_error) did go to the controller: that

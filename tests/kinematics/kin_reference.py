@@ -1,7 +1,8 @@
 """Independent reference constructions for the kinematics tests (plain numpy, no shortcuts).
 
 Nothing here shares code with armhand.kinematics: the chain is built link by link from the
-modified-DH definition in devices.md 1.2, so it checks the closed forms.
+modified-DH definition (Rot_x(alpha) · Trans_x(a) · Rot_z(theta) · Trans_z(d)), so it checks
+the closed forms.
 """
 
 from __future__ import annotations
@@ -89,7 +90,7 @@ def pose_errors(Ta, Tb):
     return dp, np.arctan2(0.5 * np.linalg.norm(skew, axis=-1), 0.5 * (trace - 1.0))
 
 
-# TALOS finger model (devices.md 3.2, 3.3).
+# TALOS finger model: link lengths, joint limits, finger bases in the palm frame.
 FINGER_LINKS = np.array([[46.0, 35.0, 25.7]] * 4 + [[46.0, 44.6, 30.0]])
 FINGER_LOWER = np.array([[0.0, -20, -20, -20]] * 4 + [[-60.0, -90, -20, -20]]).T  # (4, 5)
 FINGER_UPPER = np.array([[0.0, 120, 120, 120]] * 4 + [[90.0, 30, 120, 120]]).T

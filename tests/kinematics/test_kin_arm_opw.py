@@ -1,4 +1,5 @@
-"""py-opw-kinematics as an independent oracle (the RV-2A is exactly an OPW robot, devices.md 1.2)."""
+"""py-opw-kinematics as an independent oracle (the RV-2A fits the OPW parameterisation
+exactly)."""
 
 import numpy as np
 import pytest

@@ -1,4 +1,4 @@
-"""The motion-time model against hand-computed cases (devices.md 2.4)."""
+"""The motion-time model against hand-computed cases."""
 
 import math
 

@@ -1,4 +1,5 @@
-"""The kinematics service over real Zenoh on loopback: every query of system.md section 6."""
+"""The kinematics service over real Zenoh on loopback: every kinematics query (arm fk, ik,
+duration; hand fk, ik; system fk)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Issue 9, load: 10 subscriber processes and 5 commanding clients for 60 s on the simulated
+"""Load: 10 subscriber processes and 5 commanding clients for 60 s on the simulated
 cell (every service its own process), through `armhand bench load --json` so the command's
 JSON document is checked in the same run. ARMHAND_LOAD_S changes the length."""
 

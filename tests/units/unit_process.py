@@ -16,10 +16,10 @@ import os
 import pwd
 import signal
 import subprocess
-import time
 from dataclasses import dataclass
 from pathlib import Path
 
+from polling import wait_until  # noqa: F401  (the folder's tests take it from here)
 from service_user import as_user, clean_env
 from unit_files import Unit, environment, exec_argv
 
@@ -27,16 +27,6 @@ LAUNCHER = Path(__file__).with_name("unit_launch.py")
 INSTALL_BIN = "/opt/armhand/bin/"
 CONFIG_DIR = "/etc/armhand/"
 
-
-def wait_until(predicate, timeout: float, what: str, interval: float = 0.05):
-    deadline = time.monotonic() + timeout
-    while True:
-        value = predicate()
-        if value:
-            return value
-        if time.monotonic() > deadline:
-            raise TimeoutError(f"{what}: not within {timeout:.0f} s")
-        time.sleep(interval)
 
 
 @dataclass

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import json
 import os
+import pwd
 import shutil
 import tempfile
 import time
@@ -190,6 +191,14 @@ def test_the_walkthrough_runs_as_written(walkthrough):
     assert "done" in pick.stdout, pick.stdout
     last = operator[-1][1].stdout
     assert "arm seq=" in last and "[connected control servo]" in last and "hand seq=" in last, last
+    # Keys the walkthrough installed: readable by their owner only (the service user on the
+    # lab hosts, the person on the operator's laptop).
+    for name, machine in lab.machines.items():
+        keys = sorted(machine.path("/etc/armhand/pki").glob("*.key"))
+        assert keys, f"{name}: no key installed"
+        for key in keys:
+            mode, owner = key.stat().st_mode & 0o777, pwd.getpwuid(key.stat().st_uid).pw_name
+            assert (mode, owner) == (0o600, "root" if name == "operator" else "armhand"), (key, oct(mode), owner)
     # The recorder completes its file on SIGTERM (as systemctl stop sends): the run is in it.
     logger = lab.machines["logger-pc"]
     logger.stop_all()

@@ -1,4 +1,4 @@
-"""Arm messages (system.md section 4): ArmState, ArmCommand and the arm's replies."""
+"""Arm messages: ArmState, ArmCommand and the arm's replies."""
 
 from __future__ import annotations
 
@@ -50,8 +50,8 @@ class ArmState(Message, kw_only=True):
     tool: list[float] = msgspec.field(default_factory=lambda: [0.0] * 6)
     base: list[float] = msgspec.field(default_factory=lambda: [0.0] * 6)
     alarm: Alarm | None = None
-    # Extension (issue 9): what is wrong with the serial line now (no answer, unreadable
-    # answers, too slow, gone), None while it is healthy.
+    # Extension to the wire contract: what is wrong with the serial line now (no answer,
+    # unreadable answers, too slow, gone), None while it is healthy.
     fault: str | None = None
 
 

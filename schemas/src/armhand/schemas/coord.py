@@ -1,4 +1,4 @@
-"""Coordinator messages (system.md section 7): sequences, commands, progress."""
+"""Coordinator messages: sequences, commands, progress."""
 
 from __future__ import annotations
 

@@ -11,7 +11,7 @@ from armhand.schemas.common import Message
 EventKind = Literal[
     "accepted", "started", "done", "stopped", "refused", "error", "alarm", "alarm_reset",
     "connected", "disconnected", "lease", "progress", "aborted",
-    "fault", "fault_cleared",  # extension: the device's line health (LineHealth), issue 9
+    "fault", "fault_cleared",  # extension: the device's line health (LineHealth)
 ]  # fmt: skip
 Level = Literal["debug", "info", "warning", "error"]
 

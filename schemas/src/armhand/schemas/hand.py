@@ -1,4 +1,4 @@
-"""Hand messages (system.md section 5): HandState, HandCommand and replies."""
+"""Hand messages: HandState, HandCommand and replies."""
 
 from __future__ import annotations
 
@@ -25,7 +25,8 @@ class HandState(Message, kw_only=True):
     moving: bool = False
     q: list[list[float]] = msgspec.field(default_factory=_nan_grid)
     pw: dict[str, int] = msgspec.field(default_factory=dict)
-    fault: str | None = None  # extension (issue 9): the serial line's fault now, None when healthy
+    # Extension to the wire contract: the serial line's fault now, None when healthy.
+    fault: str | None = None
 
 
 class Move(Command, tag="move"):

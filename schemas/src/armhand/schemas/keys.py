@@ -1,4 +1,5 @@
-"""The Zenoh key space (system.md section 2), built from a configurable prefix.
+"""The Zenoh key space (`P/arm/...`, `P/hand/...`, `P/kin/...`, `P/coord/...`, `P/vision/...`,
+`P/alive/<service>`), built from a configurable prefix P.
 
 Contract extension, identity keys: a caller the router authenticated (certificate CN under
 mTLS, user name under user/password) sends its arm and hand commands on

@@ -1,4 +1,4 @@
-"""Kinematics queries (system.md section 6). Items may be batched: one item or a list."""
+"""Kinematics queries (`P/kin/...`). Items may be batched: one item or a list."""
 
 from __future__ import annotations
 

@@ -1,11 +1,11 @@
 """Peer kinematics libraries set up as the RV-2A, for `armhand bench kin` (optional extra
 `bench`: py-opw-kinematics, EAIK, roboticstoolbox-python).
 
-Each adapter takes the arm's own description (devices.md 1.2) into the peer's convention,
-and converts inputs into the peer's native form before timing (`native_q`, `native_T`), so
-only the peer's own call is timed. `check_against` compares the peer's FK with ours on
-random joints, and feeds its IK solutions back through our FK: a peer that does not model
-the same arm is reported as such, not timed as if it did."""
+Each adapter takes the arm's own description (modified-DH table, joint offsets) into the
+peer's convention, and converts inputs into the peer's native form before timing
+(`native_q`, `native_T`), so only the peer's own call is timed. `check_against` compares the
+peer's FK with ours on random joints, and feeds its IK solutions back through our FK: a peer
+that does not model the same arm is reported as such, not timed as if it did."""
 
 from __future__ import annotations
 

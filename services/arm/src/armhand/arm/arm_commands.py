@@ -1,6 +1,6 @@
-"""The arm's non-motion ops (system.md 4): operation right, servo, STOP, alarm reset,
-variables, frames, speed parameters and the one-off queries, each as the controller
-lines of devices.md 2.3."""
+"""The arm's non-motion ops: operation right, servo, STOP, alarm reset, variables, frames,
+speed parameters and the one-off queries, each as the controller lines the lab's toolbox
+sent (`1;1;CNTLON`, `1;1;EXECSPD 400`, `1;1;DSTATE`, `1;9;PPOSF`, ...)."""
 
 from __future__ import annotations
 

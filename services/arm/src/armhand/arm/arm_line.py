@@ -9,7 +9,7 @@ a stale DSTATE from one that already reflects a move it just started.
 
 Timeouts follow from the line: the request's and the longest answer's wire time at the
 configured baud, plus a margin for the controller to think. While the arm moves, the
-manual asks for >= 100 ms between messages (devices.md 2.1); the line keeps that spacing,
+manual asks for >= 100 ms between messages; the line keeps that spacing,
 measured start to start, whenever `moving()` says a move runs.
 """
 

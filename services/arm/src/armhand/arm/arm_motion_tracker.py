@@ -1,5 +1,5 @@
-"""When a move starts and when it has ended, from DSTATE's RUN bit (EXEC answers on
-acceptance, not on completion: devices.md 2.3).
+"""When a move starts and when it has ended, from DSTATE's RUN bit (the controller answers
+EXEC on acceptance, not on completion).
 
 A move counts as running from the controller's QoK until a DSTATE asked after that QoK
 shows the RUN bit clear *and* a JPOSF asked after that DSTATE has come back, so that when

@@ -1,4 +1,4 @@
-"""Controller refusals and line failures, as the contract's refusal codes (system.md 3).
+"""Controller refusals and line failures, as the contract's refusal codes.
 
 A `QeR<no.>` answer becomes `busy` or `not_ready` where the number means exactly that
 (and the message says what to do), else `device_error` with the number and the
@@ -15,7 +15,7 @@ from armhand.runtime.serial_link import SerialTimeout
 __all__ = ["BUSY_RUNNING", "CANNOT_EXECUTE_DURING_ALARM", "OPERATION_DISABLED", "SERVO_OFF",
            "ControllerRefused", "controller_refusal", "line_failure"]
 
-# devices.md 2.3: the numbers seen in practice
+# The CR1's error numbers seen in practice
 CANNOT_EXECUTE_DURING_ALARM = 5600
 SERVO_OFF = 5630
 BUSY_RUNNING = 5640

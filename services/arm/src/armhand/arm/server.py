@@ -1,7 +1,7 @@
 """The arm device server: the RV-2A on Zenoh, MELFA R-protocol on the CR1's serial line.
 
     P/arm/state  ArmState after every poll cycle (DSTATE + JPOSF), as often as the line allows
-    P/arm/cmd    every ArmCommand of system.md 4 -> one reply, after the controller answered
+    P/arm/cmd    every ArmCommand op -> one reply, after the controller answered
     P/arm/event  accepted, started, done, stopped, error, refused, alarm, alarm_reset,
                  connected, disconnected (reliable)
 

@@ -1,8 +1,8 @@
 """TALOS hand calibration: joint angles <-> SSC-32 pulse widths, usable ranges, wiring.
 
-Pulse for angle q (devices.md 4.4): `pw = round(a - (a - b) / 90 * q)`, a = pulse at 0 deg,
-b = pulse at 90 deg. `round` is half away from zero, as in the lab's MATLAB toolbox
-(numpy's own rounding is half to even).
+Pulse for angle q (the lab's calibration formula): `pw = round(a - (a - b) / 90 * q)`,
+a = pulse at 0 deg, b = pulse at 90 deg. `round` is half away from zero, as in the lab's
+MATLAB toolbox (numpy's own rounding is half to even).
 
 A joint's usable range is the intersection of its mechanical limits, the controller's
 pulse range (500..2500 µs) and its servo's pulse range, taken in the angle domain. Since

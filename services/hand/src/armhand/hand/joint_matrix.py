@@ -1,4 +1,4 @@
-"""The hand's 4x5 joint matrix convention (devices.md 3.1).
+"""The hand's 4x5 joint matrix convention.
 
 Row = joint q1..q4, column = finger 1..5 (1 index, 2 middle, 3 ring, 4 little, 5 thumb),
 as the lab's MOVEHAND took it. Fingers and joints are named by their 1-based numbers

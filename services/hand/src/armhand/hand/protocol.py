@@ -7,7 +7,7 @@ encodes a command, writes the bytes itself, and feeds whatever the port returns 
 Encoding refuses invalid values instead of sending them: the SSC-32 has no error reply
 and would silently ignore (or, worse, half-execute) a malformed line.
 
-Replies (devices.md 4.2): `Q` -> one byte `.` (idle) or `+` (moving); each `QP<ch>` -> one
+Replies: `Q` -> one byte `.` (idle) or `+` (moving); each `QP<ch>` -> one
 binary byte = pulse width / 10; `VER` -> text ending in CR. Moves and `STOP` answer nothing.
 """
 

@@ -3,7 +3,7 @@
 Sans-I/O: every call takes `now` (seconds, any monotonic clock), so tests can drive it
 with made-up times and the pty front end (`simulator.py`) passes the loop's clock.
 
-Behaviour modelled (devices.md 4.2):
+Behaviour modelled (the SSC-32's documented command set):
 - A group move starts every servo in it at once and ends them together. Its duration is
   the longest of: T, and each servo's distance / its rate, where the rate is its S if
   given, else (when the line has no T either) the servo's own speed. The servo's own

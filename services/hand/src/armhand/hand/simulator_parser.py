@@ -2,7 +2,7 @@
 
 Deliberately independent of `armhand.hand.protocol` (the driver's encoder): if both shared
 code, an encoder bug would be mirrored here and every test would still pass. This side
-reads the line the way the firmware does (devices.md 4.2): CR ends a command, spaces are
+reads the line the way the firmware does: CR ends a command, spaces are
 ignored, letters are case-insensitive, and a line it cannot understand is dropped without
 a reply. It is stricter than the firmware on purpose: a line with any malformed part is
 dropped whole, so a driver bug shows up as "nothing happened" instead of a half move.

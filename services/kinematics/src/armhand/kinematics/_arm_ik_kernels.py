@@ -1,8 +1,9 @@
 """Compiled closed-form inverse kinematics of the arm (all eight postures per pose).
 
-Decoupling (devices.md 1.6): the wrist centre gives J1 (RIGHT / LEFT), a planar two-link
-problem in the plane of links 2-3 gives J2, J3 (ABOVE / BELOW), and the wrist rotation
-``3_6 = 0_3^T · 0_6`` gives J4..J6 and its flip. See _kernel_common for the parameter layout.
+Decoupling (the three wrist axes meet at the wrist centre): the wrist centre gives J1
+(RIGHT / LEFT), a planar two-link problem in the plane of links 2-3 gives J2, J3
+(ABOVE / BELOW), and the wrist rotation ``3_6 = 0_3^T · 0_6`` gives J4..J6 and its flip.
+See _kernel_common for the parameter layout.
 """
 
 from __future__ import annotations

@@ -1,7 +1,8 @@
 """The RV-2A arm: forward and closed-form inverse kinematics in the controller's angles.
 
 Public angles are the controller's ``q`` in degrees (``theta = q + theta_offset``), lengths
-in mm, poses 4x4 transforms or MELFA vectors ``[x, y, z, a, b, c]`` (devices.md 1.3-1.6).
+in mm, poses 4x4 transforms or MELFA vectors ``[x, y, z, a, b, c]``
+(``Trans(x, y, z) · Rot_z(c) · Rot_y(b) · Rot_x(a)``) of the tool in the world.
 Every method takes one item or a batch (a leading axis N).
 """
 

@@ -1,7 +1,7 @@
 """The hand on the arm: palm and fingertips in the world, and arm IK for a palm target.
 
-The arm's TOOL is the HANDHUB F_p (devices.md 3.6), so the arm's tool frame is the palm
-frame {p}: ``W_p = W_T(q_arm)`` and ``W_5j = W_p · p_5j(J)``.
+The arm's TOOL is the HANDHUB F_p (the palm frame relative to the flange), so the arm's
+tool frame is the palm frame {p}: ``W_p = W_T(q_arm)`` and ``W_5j = W_p · p_5j(J)``.
 """
 
 from __future__ import annotations

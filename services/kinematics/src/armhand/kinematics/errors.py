@@ -1,6 +1,7 @@
 """Refusals the kinematics raises; both are ValueErrors so callers may treat them alike.
 
-They map onto the service's refusal codes (system.md section 3).
+They map onto the service's refusal codes (each class's ``code``, sent back as
+``{"ok": false, "code": ...}``).
 """
 
 

@@ -2,8 +2,8 @@
 
 Joint values are a 4x5 matrix J in degrees: row = joint q1..q4, column = finger 1..5
 (index, middle, ring, little, thumb); q1 (abduction) is always 0 for fingers 1-4.
-Fingertip frames are in the palm frame {p} (devices.md 3.3). Every method also takes a
-batch of hands (a leading axis N).
+Fingertip frames are in the palm frame {p} (x from the wrist towards the fingers, y from the
+back of the hand into the palm). Every method also takes a batch of hands (a leading axis N).
 """
 
 from __future__ import annotations

@@ -10,7 +10,8 @@ from numpy.typing import NDArray
 
 from ._data_files import frozen_array, frozen_transform, read_toml, require
 
-# The closed-form finger IK (devices.md 3.5) is for exactly this finger structure.
+# The closed-form finger IK (abduction q1, then q2..q4 as a planar three-link chain) is for
+# exactly this finger structure.
 _REQUIRED_ALPHA = (0.0, 90.0, 0.0, 0.0, 0.0)
 _REQUIRED_D = (0.0, 0.0, 0.0, 0.0, 0.0)
 N_FINGERS = 5

@@ -1,4 +1,5 @@
-"""The kinematics service: the queryables of system.md section 6 over Zenoh.
+"""The kinematics service: the queryables `P/kin/arm/fk`, `arm/ik`, `arm/duration`, `hand/fk`,
+`hand/ik` and `system/fk` over Zenoh.
 
 Stateless: every query carries what it needs (joints, targets, TOOL/BASE). Items may be
 batched (one item or a list); a batch is answered in one reply. Single-item refusals:

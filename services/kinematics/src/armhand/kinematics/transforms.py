@@ -1,7 +1,7 @@
 """Homogeneous transforms and MELFA pose vectors, batched over leading axes.
 
 A MELFA pose vector is ``[X, Y, Z, A, B, C]``: position in mm, then fixed-axis X-Y-Z
-angles in degrees, ``T = Trans(X, Y, Z) · Rot_z(C) · Rot_y(B) · Rot_x(A)`` (devices.md 1.4).
+angles in degrees, ``T = Trans(X, Y, Z) · Rot_z(C) · Rot_y(B) · Rot_x(A)``.
 Every function takes one item or a batch: ``(6,)`` or ``(..., 6)`` vectors, ``(4, 4)`` or
 ``(..., 4, 4)`` matrices, and returns the matching shape.
 """

@@ -1,5 +1,5 @@
 """Fault switches for the device simulators: what a bad cable, a hung or a confused device
-does to a serial line, on demand (issue 9).
+does to a serial line, on demand.
 
     drop      the device vanishes (the pty closes, as when the USB cable is pulled);
               clearing it brings the device back on the same link path

@@ -107,7 +107,7 @@ class PtyLink:
         self._output_timer: asyncio.TimerHandle | None = None
         self._input_timer: asyncio.TimerHandle | None = None
         self.dropped_output_bytes = 0  # bytes lost because nobody read the slave (overrun)
-        self.faults = LineFaults()  # fault switches (issue 9): every answer passes through them
+        self.faults = LineFaults()  # fault switches: every answer passes through them
 
     @property
     def path(self) -> str:

@@ -2,7 +2,7 @@
 the one line scripts parse (`<name> simulator on /dev/pts/N[ link PATH]`), serve until
 SIGINT/SIGTERM, close the pty and remove the link.
 
-With `--faults`, stdin is a fault console (issue 9), one command a line:
+With `--faults`, stdin is a fault console, one command a line:
 `mute`, `garbage`, `truncate`, `drop`, `slow [FACTOR]`, `alarm [NO]` (CR1), `clear [FAULT]`,
 `faults` (what is on). Each command answers one line on stdout: `ok: ...` or `error: ...`."""
 

@@ -1,4 +1,4 @@
-"""Accounting of one publisher's stream by its stamps (system.md 3: `seq` +1 per message,
+"""Accounting of one publisher's stream by its stamps (`seq` +1 per message,
 `run` per process): what arrived, what is missing, how old it was on arrival."""
 
 from __future__ import annotations

@@ -36,7 +36,7 @@ def add_sink_arguments(parser: argparse.ArgumentParser) -> None:
                        help=f"gRPC port of the spawned viewer or of the web viewer's proxy (default {DEFAULT_GRPC_PORT})")
     group.add_argument("--viewer", action="append", default=[], metavar="URL",
                        help="stream to a running viewer, e.g. rerun+http://192.168.1.20:9876/proxy or 192.168.1.20:9876 "
-                            "(what the issue calls --connect: that flag is the Zenoh endpoint here)")  # fmt: skip
+                            "(what rerun calls --connect; armhand's --connect is the Zenoh endpoint)")  # fmt: skip
     group.add_argument("--save", type=Path, metavar="FILE.rrd", help="write the recording to this file")
 
 

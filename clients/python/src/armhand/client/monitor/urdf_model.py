@@ -29,9 +29,9 @@ from armhand.kinematics import ArmDescription, HandDescription
 FloatArray = NDArray[np.float64]
 
 # The descriptions carry no speed for the hand's servos (that data belongs to the hand
-# service's calibration): 60 deg in 0.14 s is the SG90's datasheet speed (devices.md 4.5).
+# service's calibration): 60 deg in 0.14 s is the SG90's datasheet speed.
 HAND_JOINT_SPEED_DEG_S = 60.0 / 0.14
-# The finger's modified-DH twist angles alpha_0..alpha_3 (devices.md 3.2); HandDescription
+# The finger's modified-DH twist angles alpha_0..alpha_3; HandDescription
 # refuses a talos.toml whose finger table differs, so these are the file's values.
 _FINGER_ALPHA = (0.0, 90.0, 0.0, 0.0)
 

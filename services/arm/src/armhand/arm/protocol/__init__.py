@@ -1,4 +1,5 @@
-"""MELFA R-protocol of the CR1-571 controller, sans-I/O (devices.md 2).
+"""MELFA R-protocol of the CR1-571 controller, sans-I/O (`1;1;<COMMAND>` CR out,
+`QoK<answer>` / `QeR<no.>` CR back).
 
 Commands are values that encode themselves (`Move("P1").encode() == b"1;1;EXECMOV P1\\r"`)
 and refuse, with `LocalProtocolError`, anything the controller would reject; answers parse

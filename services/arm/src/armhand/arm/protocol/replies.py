@@ -1,8 +1,9 @@
-"""What the controller answers: one CR-terminated line, into typed results (devices.md 2.2, 2.3).
+"""What the controller answers: one CR-terminated line, into typed results.
 
-`parse_reply` classifies any line (`QoK`, `Qok`, `QeR<no.>`, `Qer<no.>`); the `parse_*`
-functions read the payload of a successful query. Both raise `RemoteProtocolError` for a
-line that does not fit, so a desynchronised link is noticed instead of misread.
+`parse_reply` classifies any line (`QoK` success, `QeR<no.>` failure; lower-case `Qok` /
+`Qer`: an alarm is pending); the `parse_*` functions read the payload of a successful query.
+Both raise `RemoteProtocolError` for a line that does not fit, so a desynchronised link is
+noticed instead of misread.
 """
 
 from __future__ import annotations

@@ -11,9 +11,9 @@ from armhand.arm.protocol.wire_format import check_position_name, format_paramet
 __all__ = ["ACCEL_RANGE", "MAX_SPEED_MM_S", "PERCENT_RANGE", "Acceleration", "Base", "JointOverride",
            "Override", "Speed", "Tool"]
 
-MAX_SPEED_MM_S = 3500.0  # devices.md 1.1: the SPD upper bound
+MAX_SPEED_MM_S = 3500.0  # the RV-2A's maximum tool speed: the SPD upper bound
 PERCENT_RANGE = (1.0, 100.0)  # OVRD, JOVRD
-ACCEL_RANGE = (1.0, 400.0)  # ACCEL, devices.md 2.4
+ACCEL_RANGE = (1.0, 400.0)  # ACCEL, in % (100 % = 0.2 s to full speed)
 
 
 @dataclass(frozen=True)

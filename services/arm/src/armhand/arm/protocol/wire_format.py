@@ -1,7 +1,7 @@
 """The lexical rules of what we send: variable names, numbers, literals, the line frame.
 
 Every function here either returns the exact text the lab's toolbox sent or raises
-`LocalProtocolError`; none of them touches a port (devices.md 2.2, 2.3, 1.4).
+`LocalProtocolError`; none of them touches a port.
 """
 
 from __future__ import annotations
@@ -35,7 +35,7 @@ __all__ = [
 
 TERMINATOR = b"\r"
 ROBOT_NUMBER = 1
-# devices.md 2.1: messages up to 255 bytes. We count the CR too, to stay on the safe side
+# The controller takes messages up to 255 bytes. We count the CR too, to stay on the safe side
 # of the controller's receive buffer whichever way it counts.
 MAX_LINE_BYTES = 255
 # MELFA BASIC IV variable names are at most 8 characters, the first one giving the type.
@@ -97,7 +97,8 @@ def check_position_expression(expression: object, what: str = "target") -> str:
 
 
 def check_flag1(flag1: object) -> int:
-    """The posture flag FL1: an integer 0..7 (devices.md 1.5)."""
+    """The posture flag FL1: an integer 0..7 (bit 2 Right/Left, bit 1 Above/Below,
+    bit 0 Non-flip/Flip)."""
     if isinstance(flag1, bool):
         raise LocalProtocolError(f"FL1 must be an integer 0..7, got {flag1!r}")
     try:
@@ -171,7 +172,7 @@ def format_checked_vector(numbers: tuple[float, ...]) -> str:
 
 
 def format_flags(flag1: int) -> str:
-    """`(FL1,FL2)`; FL2 (multi-turn) is always 0 on the RV-2A (devices.md 1.4)."""
+    """`(FL1,FL2)`; FL2 (multi-turn) is always 0 on the RV-2A."""
     return f"({check_flag1(flag1)},0)"
 
 

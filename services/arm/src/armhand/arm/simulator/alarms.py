@@ -1,9 +1,9 @@
 """Error numbers and texts of the simulated CR1 (what QeR, ERROR and ERRORMES report).
 
-The command refusals are the ones seen on the real controller (devices.md 2.3). The
-alarm numbers are this simulator's choice, modelled on the MELFA ranges (2xxx servo and
-joint range, 3xxx program statements, 4xxx positions and paths): a driver must read the
-number from the answer and the text from ERRORMES, never hard-code them.
+The command refusals are the ones seen on the real controller (5600, 5630, 5640, 6010,
+6020). The alarm numbers are this simulator's choice, modelled on the MELFA ranges (2xxx
+servo and joint range, 3xxx program statements, 4xxx positions and paths): a driver must
+read the number from the answer and the text from ERRORMES, never hard-code them.
 
 Refusals answer `QeR<no.>` and change nothing. Alarms answer `QeR<no.>` too, but stay
 pending (DSTATE shows the number, ERROR reports it, answers turn lower-case) until RSTALRM.

@@ -1,4 +1,4 @@
-"""The text of the simulated controller's answers, formatted like the real CR1's (devices.md 2.3)."""
+"""The text of the simulated controller's answers, formatted like the real CR1's."""
 
 from __future__ import annotations
 

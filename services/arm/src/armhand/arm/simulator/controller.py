@@ -58,7 +58,7 @@ from armhand.kinematics import RV2A, MotionParams, default_rv2a, matrix_to_xyzab
 
 __all__ = ["INITIAL_Q", "CR1Controller", "ControllerSnapshot", "MotionRecord"]
 
-INITIAL_Q = (0.0, 0.0, 90.0, 0.0, 0.0, 0.0)  # devices.md 1.2: the usual "home"
+INITIAL_Q = (0.0, 0.0, 90.0, 0.0, 0.0, 0.0)  # the usual "home": the forearm horizontal
 _SPEED_WINDOW_S = 0.01  # tool speed for PPOSF/JPOSF from the last 10 ms of the path
 _HISTORY = 1000
 # SPD's upper bound on the controller is its M_NSPD "optimum" setting; the arm's own

@@ -3,7 +3,7 @@
 Used by the CR1 simulator (which moves its joints in real time) and the coordinator (which
 needs predicted durations). Units: degrees, mm, seconds.
 
-The model (devices.md 2.4) and its assumptions:
+The model (the CR1's SPD, OVRD, JOVRD and ACCEL semantics) and its assumptions:
 
 - **Profile.** Every move follows one trapezoidal velocity profile over its path: it ramps
   from standstill to cruise speed in ``t_acc = 0.2 s * 100 / ACCEL_acc`` and from cruise to

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-# ACCEL 100 % means 0.2 s from standstill to full speed (devices.md 2.4).
+# ACCEL 100 % means 0.2 s from standstill to full speed (t = 0.2 s * 100 / ACCEL).
 _ACCEL_TIME_AT_100 = 0.2
 
 
