@@ -27,7 +27,9 @@ def _usage(prefix: tuple[str, ...] = ()) -> str:
         "armhand runs a Mitsubishi RV-2A arm and a TALOS hand as networked services over Zenoh.\n\n"
         f"commands:\n{_listing(prefix)}\n\n"
         "Every command takes --prefix, --connect, --listen, --no-multicast-scouting, --zenoh-config,\n"
-        f"--config and --log-level. `{head} COMMAND --help` explains one command.\n"
+        "--zenoh-mode, --identity (who you are to a secured lab router; default: the user name or\n"
+        f"certificate CN of --zenoh-config), --config and --log-level. `{head} COMMAND --help`\n"
+        "explains one command.\n"
     )
 
 
