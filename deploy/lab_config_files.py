@@ -81,20 +81,36 @@ def access_control(roster, subject_field: str) -> str:
                          [server.name]))
     cameras = [i.name for i in roster.programs if "vision" in i.publishes]
     if cameras:
-        rules.append("      // Cameras publish detections and images, and announce themselves (P/alive/vision-<camera>).")
+        rules.append(
+            "      // Cameras publish detections and images, and announce themselves (P/alive/vision-<camera>)."
+        )
         rules.append(_rule("vision-publish", "ingress", ["put"], [f"{P}/vision/**"]))
         rules.append(_rule("vision-token", "ingress", ["liveliness_token"], [f"{P}/alive/vision-$*"]))
         policies.append(("cameras", ["vision-publish", "vision-token"], cameras))
     subjects = [f'      {{ id: "{i.name}", {subject_field}: ["{i.name}"] }},  // {i.about}' for i in roster.everyone]
     policy_lines = [f'      {{ id: "{pid}", rules: {_list(rule_ids)},\n        subjects: {_list(subjects_)} }},'
                     for pid, rule_ids, subjects_ in policies if subjects_]
-    return "\n".join([
-        "  // Access control on the router (default deny). It binds only the links to this router: a peer",
-        "  // reaching another peer directly is not filtered, which is why every host config behind the",
-        '  // router is client mode. Flows are seen from the router: "ingress" = sent by that subject,',
-        '  // "egress" = delivered to it. A subject that is not listed (an unknown name) may do nothing.',
-        "  access_control: {", "    enabled: true,", '    default_permission: "deny",', "    rules: [", *rules, "    ],",
-        "    subjects: [", *subjects, "    ],", "    policies: [", *policy_lines, "    ],", "  },"])
+    return "\n".join(
+        [
+            "  // Access control on the router (default deny). It binds only the links to this router: a peer",
+            "  // reaching another peer directly is not filtered, which is why every host config behind the",
+            '  // router is client mode. Flows are seen from the router: "ingress" = sent by that subject,',
+            '  // "egress" = delivered to it. A subject that is not listed (an unknown name) may do nothing.',
+            "  access_control: {",
+            "    enabled: true,",
+            '    default_permission: "deny",',
+            "    rules: [",
+            *rules,
+            "    ],",
+            "    subjects: [",
+            *subjects,
+            "    ],",
+            "    policies: [",
+            *policy_lines,
+            "    ],",
+            "  },",
+        ]
+    )
 
 
 def router_mtls(roster) -> str:

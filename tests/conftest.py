@@ -1,33 +1,24 @@
-"""Shared test helpers: free loopback ports and Zenoh configs that stay on 127.0.0.1."""
+"""Shared test setup: the run's directory of role venvs, the markers that choose an xdist
+worker, and a free loopback Zenoh endpoint."""
 
 from __future__ import annotations
 
 import os
 import shutil
-import sys
 import tempfile
 import uuid
-from pathlib import Path
 
 import pytest
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "tests"))
-
-from zenoh_helpers import free_port  # noqa: E402
+from tests.fixtures.zenoh_helpers import free_port
 
 ROLE_VENVS_ENV = "ARMHAND_ROLE_VENVS"
 
-# Tests that start a whole cell (router, simulators, every service as a process) and time
-# what it does: one worker runs them in turn, the other worker takes everything else. The
-# rest of those folders (planning, line faults on one server, the fault console) is not a
-# cell and goes to either worker, which keeps the two workers' shares close.
-CELL_SUITES = ("deploy_netns",)
-CELL_TESTS = (
-    "coordinator/test_coord_cell.py", "coordinator/test_motion_lease.py", "coordinator/test_demo.py",
-    "coordinator/test_up_joins_a_router.py", "faults/test_faults_mid_sequence.py", "faults/test_kill_services.py",
-    "load/test_load.py", "identity/test_identity_cell.py",
-)
+# Marker -> xdist group (`--dist loadgroup` runs one group on one worker, in turn). `cell`:
+# tests that start a whole cell (router, simulators, every service as a process) and time what
+# it does; the other worker takes everything else, so two cells never compete for the cores.
+# `install`: tests that build or run the role venvs, on the worker that builds them.
+XDIST_GROUPS = {"cell": "cell", "install": "install"}
 
 
 def pytest_configure(config):
@@ -47,9 +38,9 @@ def pytest_unconfigure(config):
 
 def pytest_collection_modifyitems(config, items):
     for item in items:
-        parts = Path(str(item.fspath)).resolve().relative_to(ROOT / "tests").parts
-        if parts and (parts[0] in CELL_SUITES or "/".join(parts) in CELL_TESTS):
-            item.add_marker(pytest.mark.xdist_group("cell"))
+        for marker, group in XDIST_GROUPS.items():
+            if item.get_closest_marker(marker) is not None:
+                item.add_marker(pytest.mark.xdist_group(group))
 
 
 @pytest.fixture

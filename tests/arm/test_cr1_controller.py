@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+
 from armhand.arm.simulator import CR1Controller
 from armhand.kinematics import MotionParams, default_rv2a, matrix_to_xyzabc, plan_mov
 

@@ -10,6 +10,7 @@ import asyncio
 
 import numpy as np
 import pytest
+
 from armhand.arm.protocol import (
     Acceleration,
     AlarmReport,
@@ -43,7 +44,7 @@ from armhand.arm.protocol import (
     Tool,
 )
 from armhand.kinematics import default_rv2a, matrix_to_xyzabc
-from cr1_session import cr1_line
+from tests.arm.cr1_session import cr1_line
 
 
 async def exchange(line, conversation: Conversation, command: Command) -> Exchange:
@@ -63,7 +64,7 @@ async def settle(line, conversation: Conversation) -> ControllerState:
             return state
 
 
-def test_every_encoded_command_is_accepted_and_every_answer_parses():
+async def test_every_encoded_command_is_accepted_and_every_answer_parses():
     accepted = [
         Control(True), Servo(True), Speed(400), Override(100), JointOverride(100), Acceleration(200, 300),
         Acceleration(200), SetPosition("P9", [0, 0, 120, 0, 0, 0]), Tool("P9"), Tool("P_NTOOL"),
@@ -78,21 +79,18 @@ def test_every_encoded_command_is_accepted_and_every_answer_parses():
         ArcMove("MVC", "P0", "P1", "P2"), Move("P0"),
     ]
 
-    async def scenario():
-        async with cr1_line() as line:
-            conversation = Conversation()
-            answers = {}
-            for command in accepted:
-                answers[command] = await exchange(line, conversation, command)
-            for command in motions:
-                answers[command] = await exchange(line, conversation, command)
-                await settle(line, conversation)
-            for command in (QueryState(), QueryPosition(), QueryJoints(), QueryAlarm(),
-                            QueryErrorMessage(5640), Stop(), ResetAlarm(), Servo(False), Control(False)):
-                answers[command] = await exchange(line, conversation, command)
-            return answers, line.simulator.snapshot()
-
-    answers, snapshot = asyncio.run(scenario())
+    async with cr1_line() as line:
+        conversation = Conversation()
+        answers = {}
+        for command in accepted:
+            answers[command] = await exchange(line, conversation, command)
+        for command in motions:
+            answers[command] = await exchange(line, conversation, command)
+            await settle(line, conversation)
+        for command in (QueryState(), QueryPosition(), QueryJoints(), QueryAlarm(),
+                        QueryErrorMessage(5640), Stop(), ResetAlarm(), Servo(False), Control(False)):
+            answers[command] = await exchange(line, conversation, command)
+        answers, snapshot = answers, line.simulator.snapshot()
     refused = {command.encode(): e.reply.raw for command, e in answers.items() if not e.ok}
     assert refused == {}
     assert isinstance(answers[QueryState()].result, ControllerState)
@@ -106,21 +104,17 @@ def test_every_encoded_command_is_accepted_and_every_answer_parses():
     assert not snapshot.control and not snapshot.servo
 
 
-def test_refusals_reach_the_core_as_numbers_and_alarms_as_lower_case():
-    async def scenario():
-        async with cr1_line() as line:
-            conversation = Conversation()
-            no_cntl = await exchange(line, conversation, Move("P_CURR"))
-            await exchange(line, conversation, Control(True))
-            await exchange(line, conversation, Servo(True))
-            await exchange(line, conversation, SetPosition("P9", [3000, 0, 0, 0, 0, 0]))
-            alarm = await exchange(line, conversation, Move("P9"))
-            pending = await exchange(line, conversation, QueryAlarm())
-            state = await exchange(line, conversation, QueryState())
-            blocked = await exchange(line, conversation, Speed(100))
-            return no_cntl, alarm, pending, state, blocked
-
-    no_cntl, alarm, pending, state, blocked = asyncio.run(scenario())
+async def test_refusals_reach_the_core_as_numbers_and_alarms_as_lower_case():
+    async with cr1_line() as line:
+        conversation = Conversation()
+        no_cntl = await exchange(line, conversation, Move("P_CURR"))
+        await exchange(line, conversation, Control(True))
+        await exchange(line, conversation, Servo(True))
+        await exchange(line, conversation, SetPosition("P9", [3000, 0, 0, 0, 0, 0]))
+        alarm = await exchange(line, conversation, Move("P9"))
+        pending = await exchange(line, conversation, QueryAlarm())
+        state = await exchange(line, conversation, QueryState())
+        blocked = await exchange(line, conversation, Speed(100))
     assert no_cntl.reply.error_no == 6020 and not no_cntl.reply.alarm_pending
     assert alarm.reply.error_no == 4220
     assert pending.reply.alarm_pending and pending.result == AlarmReport(4220, "L")

@@ -11,9 +11,10 @@ import subprocess
 import sys
 
 import pytest
+
 from armhand.arm import sim_command
 from armhand.runtime.serial_link import SerialLink
-from cr1_session import CR1_LINE
+from tests.arm.cr1_session import CR1_LINE
 
 ENTRY_POINT = [sys.executable, "-m", "armhand.client.cli.main", "sim", "cr1"]
 

@@ -6,10 +6,12 @@ import subprocess
 import sys
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "monitor"))
-from recording import Recording  # noqa: E402
+import pytest
 
-from armhand.client.monitor import entity_paths as paths  # noqa: E402
+from armhand.client.monitor import entity_paths as paths
+from tests.monitor.recording import Recording
+
+pytestmark = pytest.mark.cell
 
 
 def test_demo_picks_and_places_and_leaves_a_recording(tmp_path):

@@ -5,7 +5,8 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
-from deploy_helpers import RouterProcess
+
+from tests.deploy.deploy_helpers import RouterProcess
 
 
 @pytest.fixture

@@ -21,12 +21,12 @@ import time
 from pathlib import Path
 
 import zenoh
-from deploy_helpers import CLI, DEPLOY, RouterProcess, host_config_file, localized, make_pki, roster_names
-from zenoh_helpers import free_port
 
 from armhand.arm.simulator.cr1_simulator import CR1Simulator
 from armhand.hand.simulator import Ssc32Simulator
 from armhand.schemas import decode_plain, encode
+from tests.deploy.deploy_helpers import CLI, DEPLOY, RouterProcess, host_config_file, localized, make_pki, roster_names
+from tests.fixtures.zenoh_helpers import free_port
 
 P = "armhand"
 INTRUDER = "intruder"

@@ -11,7 +11,8 @@ import time
 
 import pytest
 import zenoh
-from deploy_helpers import DEPLOY, get_ok, host_config, localized, make_pki, usrpwd_dictionary
+
+from tests.deploy.deploy_helpers import DEPLOY, get_ok, host_config, localized, make_pki, usrpwd_dictionary
 
 VARIANTS = {
     "mtls": ("router-mtls-acl.json5", "tls/"),

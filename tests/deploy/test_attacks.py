@@ -18,10 +18,11 @@ import time
 from pathlib import Path
 
 import pytest
-from secured_cell import INTRUDER, P, SecuredCell, ask
+
+from tests.deploy.secured_cell import INTRUDER, P, SecuredCell, ask
 
 pytestmark = [pytest.mark.skipif(shutil.which("openssl") is None, reason="openssl is not installed (make-lab-ca needs it)"),
-              pytest.mark.xdist_group("cell")]
+              pytest.mark.cell]
 HOLDER = Path(__file__).with_name("deploy_lease_holder.py")
 CLIENT = "run-1"
 HOLDER_NAME = f"alice/{CLIENT}"

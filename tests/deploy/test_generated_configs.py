@@ -12,7 +12,8 @@ from pathlib import Path
 
 import pytest
 import zenoh
-from deploy_helpers import DEPLOY, ROSTER, roster
+
+from tests.deploy.deploy_helpers import DEPLOY, ROSTER, roster
 
 GENERATOR = DEPLOY / "make-lab-config"
 

@@ -13,9 +13,9 @@ import tomllib
 
 import pytest
 import zenoh
-from deploy_helpers import DEPLOY, config_file, roster
 
 from armhand.cell.up_command import SERVICES
+from tests.deploy.deploy_helpers import DEPLOY, config_file, roster
 
 ROSTER = roster()
 PEOPLE = tuple(ROSTER["people"])
@@ -26,7 +26,7 @@ CASES = [(i, v) for i in PROGRAMS + PEOPLE for v in VARIANTS]
 SERVE_MODULES = {
     "arm": "armhand.arm.serve_command",
     "hand": "armhand.hand.serve_command",
-    "kin": "armhand.kinematics.serve_command",
+    "kin": "armhand.kinservice.serve_command",
     "coord": "armhand.coordinator.serve_command",
 }
 

@@ -11,7 +11,8 @@ import threading
 import time
 
 import zenoh
-from deploy_helpers import DEPLOY, client_config, localized
+
+from tests.deploy.deploy_helpers import DEPLOY, client_config, localized
 
 # The frozen host: arm-pc's own config (lease 1000), holding the arm's liveliness token.
 HOST = """

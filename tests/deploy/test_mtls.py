@@ -9,7 +9,8 @@ import shutil
 
 import pytest
 import zenoh
-from deploy_helpers import DEPLOY, host_config, localized, make_pki
+
+from tests.deploy.deploy_helpers import DEPLOY, host_config, localized, make_pki
 
 pytestmark = pytest.mark.skipif(shutil.which("openssl") is None, reason="openssl is not installed (make-lab-ca needs it)")
 

@@ -7,7 +7,8 @@ import json
 
 import pytest
 import zenoh
-from deploy_helpers import DEPLOY, client_config
+
+from tests.deploy.deploy_helpers import DEPLOY, client_config
 
 
 def test_router_config_is_router_with_admin_space_and_short_lease():

@@ -8,7 +8,8 @@ import json
 import subprocess
 
 import pytest
-from deploy_helpers import CLI, DEPLOY, localized, usrpwd_dictionary
+
+from tests.deploy.deploy_helpers import CLI, DEPLOY, localized, usrpwd_dictionary
 
 TEMPLATE = DEPLOY / "security" / "users.txt"
 

@@ -7,17 +7,14 @@ from __future__ import annotations
 
 import importlib
 import shlex
-import sys
 from pathlib import Path
 
 import pytest
-from deploy_helpers import DEPLOY
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "units"))
-from unit_files import all_units, exec_argv  # noqa: E402
-
-from armhand.client.cli.main import _parser  # noqa: E402  (the CLI's own parser: what systemd will run)
-from armhand.client.cli.registry import find  # noqa: E402
+from armhand.client.cli.main import _parser  # (the CLI's own parser: what systemd will run)
+from armhand.client.cli.registry import find
+from tests.deploy.deploy_helpers import DEPLOY
+from tests.units.unit_files import all_units, exec_argv
 
 UNITS = all_units()
 ROOTS = {"C": "/var/cache", "S": "/var/lib", "E": "/etc"}

@@ -8,7 +8,8 @@ import json
 
 import pytest
 import zenoh
-from deploy_helpers import DEPLOY, host_config, localized, usrpwd_dictionary
+
+from tests.deploy.deploy_helpers import DEPLOY, host_config, localized, usrpwd_dictionary
 
 
 @pytest.fixture

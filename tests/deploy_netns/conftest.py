@@ -13,9 +13,10 @@ import shutil
 from pathlib import Path
 
 import pytest
-from netns_cell import ensure_healthy, prepare_arm
-from netns_hosts import NetnsUnavailable, Topology
-from netns_lab import OPERATOR, Lab
+
+from tests.deploy_netns.netns_cell import ensure_healthy, prepare_arm
+from tests.deploy_netns.netns_hosts import NetnsUnavailable, Topology
+from tests.deploy_netns.netns_lab import OPERATOR, Lab
 
 HERE = Path(__file__).resolve().parent
 _current: dict[str, object] = {}  # "lab": the open Lab, or "failure": why building it failed

@@ -3,7 +3,7 @@ operator's commands from C. Shared by the netns tests."""
 
 from __future__ import annotations
 
-from netns_lab import OPERATOR, Lab, wait_until
+from tests.deploy_netns.netns_lab import OPERATOR, Lab, wait_until
 
 ARM_ALIVE, HAND_ALIVE = "armhand/alive/arm", "armhand/alive/hand"
 ARM_STATE, HAND_STATE = "armhand/arm/state", "armhand/hand/state"

@@ -20,9 +20,9 @@ import sys
 import tomllib
 from pathlib import Path
 
-from netns_hosts import Topology
-from polling import wait_until  # noqa: F401  (netns_cell and the tests take it from here)
-from netns_process import HostProcess, run_once
+from tests.deploy_netns.netns_hosts import Topology
+from tests.deploy_netns.netns_process import HostProcess, run_once
+from tests.fixtures.polling import wait_until  # noqa: F401  (netns_cell and the tests take it from here)
 
 REPO = Path(__file__).resolve().parents[2]
 DEPLOY = REPO / "deploy"

@@ -7,7 +7,11 @@ import json
 import math
 import time
 
-from netns_cell import ARM_STATE, HAND_STATE, farthest, next_state, operator_ok, states, wait_still
+import pytest
+
+from tests.deploy_netns.netns_cell import ARM_STATE, HAND_STATE, farthest, next_state, operator_ok, states, wait_still
+
+pytestmark = pytest.mark.cell
 
 TARGETS = ([10.0, 30.0, 100.0, 0.0, 45.0, 0.0], [-10.0, 25.0, 95.0, 5.0, 40.0, 10.0])
 

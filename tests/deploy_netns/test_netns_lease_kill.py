@@ -7,9 +7,22 @@ from __future__ import annotations
 import json
 import time
 
-from netns_cell import (ARM_EVENT, ARM_STATE, HAND_EVENT, events, farthest, next_state, operator_ok, states,
-                        wait_still)
-from netns_lab import HERE, OPERATOR, PYTHON
+import pytest
+
+from tests.deploy_netns.netns_cell import (
+    ARM_EVENT,
+    ARM_STATE,
+    HAND_EVENT,
+    events,
+    farthest,
+    next_state,
+    operator_ok,
+    states,
+    wait_still,
+)
+from tests.deploy_netns.netns_lab import HERE, OPERATOR, PYTHON
+
+pytestmark = pytest.mark.cell
 
 STOP_BUDGET_S = 2.0  # the kill closes TCP, so the token goes at once; the rest is the serial line
 SLOW_JOVRD = 3

@@ -6,7 +6,11 @@ from __future__ import annotations
 
 import time
 
-from netns_cell import ARM_ALIVE, ARM_STATE, HAND_ALIVE, HAND_STATE, next_state
+import pytest
+
+from tests.deploy_netns.netns_cell import ARM_ALIVE, ARM_STATE, HAND_ALIVE, HAND_STATE, next_state
+
+pytestmark = pytest.mark.cell
 
 BUDGET_S = 1.5
 HOLD_S = 1.5

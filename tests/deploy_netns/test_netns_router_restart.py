@@ -6,9 +6,22 @@ from __future__ import annotations
 
 import time
 
-from netns_cell import (ARM_ALIVE, ARM_STATE, HAND_ALIVE, HAND_STATE, farthest, next_state, operator, operator_ok,
-                        wait_still)
-from netns_lab import wait_until
+import pytest
+
+from tests.deploy_netns.netns_cell import (
+    ARM_ALIVE,
+    ARM_STATE,
+    HAND_ALIVE,
+    HAND_STATE,
+    farthest,
+    next_state,
+    operator,
+    operator_ok,
+    wait_still,
+)
+from tests.deploy_netns.netns_lab import wait_until
+
+pytestmark = pytest.mark.cell
 
 TARGETS = ([5.0, 30.0, 100.0, 0.0, 45.0, 0.0], [-5.0, 30.0, 100.0, 0.0, 45.0, 0.0])
 RECOVERY_S = 20.0  # Zenoh clients retry their router with a back-off of up to a few seconds

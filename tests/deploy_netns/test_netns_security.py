@@ -8,9 +8,12 @@ import json
 import time
 
 import pytest
-from netns_cell import ARM_EVENT, ARM_STATE, events, operator_ok, states, wait_still
-from netns_lab import DEPLOY, OPERATOR
-from netns_process import run_once
+
+from tests.deploy_netns.netns_cell import ARM_EVENT, ARM_STATE, events, operator_ok, states, wait_still
+from tests.deploy_netns.netns_lab import DEPLOY, OPERATOR
+from tests.deploy_netns.netns_process import run_once
+
+pytestmark = pytest.mark.cell
 
 NO_SERVICE = 3  # `armhand arm` exit status: nothing answered (what a refused query looks like)
 

@@ -9,7 +9,6 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
-
 from armhand.runtime import Node
 from armhand.schemas import encode
 from armhand.tools.load.counted_request import counted_request

@@ -6,12 +6,13 @@ from __future__ import annotations
 
 import asyncio
 
-from fault_probe import DETECTION_BUDGET_S
-from sibling_modules import sibling_module
+import pytest
 
 from armhand.tools.sim_harness import SimulatedCellHarness
+from tests.faults.fault_probe import DETECTION_BUDGET_S
+from tests.fixtures import whole_cell as steps
 
-steps = sibling_module("coordinator", "cell_steps")
+pytestmark = pytest.mark.cell
 
 # (device whose line fails, fault, value, the other device that must stop)
 CASES = [("hand", "mute", None, "arm"), ("arm", "garbage", None, "hand"), ("arm", "alarm", None, "hand")]
@@ -19,29 +20,27 @@ CASES = [("hand", "mute", None, "arm"), ("arm", "garbage", None, "hand"), ("arm"
 STOP_BUDGET_S = DETECTION_BUDGET_S + 1.0
 
 
-def test_a_fault_on_one_device_stops_the_other_and_the_cell_recovers():
-    async def body():
-        async with SimulatedCellHarness(prefix="armhand-t-faults-seq") as cell:
-            await steps.ready(cell, jovrd=15)
-            for device, fault, value, other in CASES:
-                sim = cell.cr1 if device == "arm" else cell.ssc32
-                accepted = await cell.client.coord.run(sequence=steps.slow_sequence(f"{fault} on the {device}"))
-                await steps.wait_moving(cell)
-                await sim.inject(fault, value)
-                took = await steps.wait_still(cell, other, timeout=10)
-                assert took <= STOP_BUDGET_S, f"{fault} on the {device}: the {other} stopped after {took:.2f} s"
-                final = await cell.client.coord.follow(accepted["sequence"], timeout=15)
-                assert final["state"] == "aborted" and device in final["reason"], final
-                await sim.clear(fault)
-                if fault == "alarm":
-                    await cell.client.arm.reset()
-                await wait_healthy(cell)
-                await cell.client.arm.wait_stop(timeout_s=30)
-            again = await cell.client.coord.run(sequence=steps.slow_sequence("after the faults", steps=2))
-            final = await cell.client.coord.follow(again["sequence"], timeout=30)
-            assert final["state"] == "done", final
-
-    asyncio.run(asyncio.wait_for(body(), 150))
+@pytest.mark.timeout(150)
+async def test_a_fault_on_one_device_stops_the_other_and_the_cell_recovers():
+    async with SimulatedCellHarness(prefix="armhand-t-faults-seq") as cell:
+        await steps.ready(cell, jovrd=15)
+        for device, fault, value, other in CASES:
+            sim = cell.cr1 if device == "arm" else cell.ssc32
+            accepted = await cell.client.coord.run(sequence=steps.slow_sequence(f"{fault} on the {device}"))
+            await steps.wait_moving(cell)
+            await sim.inject(fault, value)
+            took = await steps.wait_still(cell, other, timeout=10)
+            assert took <= STOP_BUDGET_S, f"{fault} on the {device}: the {other} stopped after {took:.2f} s"
+            final = await cell.client.coord.follow(accepted["sequence"], timeout=15)
+            assert final["state"] == "aborted" and device in final["reason"], final
+            await sim.clear(fault)
+            if fault == "alarm":
+                await cell.client.arm.reset()
+            await wait_healthy(cell)
+            await cell.client.arm.wait_stop(timeout_s=30)
+        again = await cell.client.coord.run(sequence=steps.slow_sequence("after the faults", steps=2))
+        final = await cell.client.coord.follow(again["sequence"], timeout=30)
+        assert final["state"] == "done", final
 
 
 async def wait_healthy(cell: SimulatedCellHarness) -> None:

@@ -6,10 +6,10 @@ from __future__ import annotations
 
 import asyncio
 
-from fault_probe import LineFault, StateWatch, cycle_faults
-from sibling_modules import sibling_module
+import pytest
 
-hand_cell = sibling_module("hand", "hand_cell").hand_cell
+from tests.faults.fault_probe import LineFault, StateWatch, cycle_faults
+from tests.fixtures.hand_cell import hand_cell
 
 LINE_FAULTS = {
     "mute": LineFault(None, "did not answer", {"timeout", "not_ready"}),
@@ -22,17 +22,15 @@ LINE_FAULTS = {
 }
 
 
-def test_every_line_fault_is_detected_answered_and_recovered(tmp_path, zenoh_endpoint):
-    async def body():
-        async with hand_cell(tmp_path, zenoh_endpoint) as cell:
-            watch = StateWatch(asyncio.get_running_loop())
-            cell.client.hand.subscribe(watch)
+@pytest.mark.timeout(180)
+async def test_every_line_fault_is_detected_answered_and_recovered(tmp_path, zenoh_endpoint):
+    async with hand_cell(tmp_path, zenoh_endpoint) as cell:
+        watch = StateWatch(asyncio.get_running_loop())
+        cell.client.hand.subscribe(watch)
 
-            async def works_again():
-                await cell.client.hand.move_pulses({7: 1600}, ms=0)
-                assert cell.sim.targets().get(7) == 1600, "the move after recovery did not arrive"
+        async def works_again():
+            await cell.client.hand.move_pulses({7: 1600}, ms=0)
+            assert cell.sim.targets().get(7) == 1600, "the move after recovery did not arrive"
 
-            await cycle_faults(cell.sim, watch, cell.client.node, cell.client.node.keys.hand_cmd, LINE_FAULTS,
-                               lambda i: {"op": "move_pulses", "pw": {"7": 1400 + 20 * i}, "ms": 0}, works_again)
-
-    asyncio.run(asyncio.wait_for(body(), 180))
+        await cycle_faults(cell.sim, watch, cell.client.node, cell.client.node.keys.hand_cmd, LINE_FAULTS,
+                           lambda i: {"op": "move_pulses", "pw": {"7": 1400 + 20 * i}, "ms": 0}, works_again)

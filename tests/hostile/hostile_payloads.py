@@ -6,9 +6,8 @@ from __future__ import annotations
 import math
 
 import msgpack
-from hypothesis import strategies as st
-
 import numpy as np
+from hypothesis import strategies as st
 
 from armhand.kinematics import RV2A, Talos
 from armhand.schemas import arm, coord, hand, kin

@@ -18,6 +18,9 @@ from hypothesis import HealthCheck, event, settings
 from hypothesis.errors import InvalidArgument
 
 SCALED = int(os.environ.get("ARMHAND_HOSTILE_EXAMPLES", "0") or 0)
+# pytest-timeout for each test here: the suite's default, or 0.2 s per scaled example (a 10,000
+# example property over Zenoh took 565 s: 56 ms each) when ARMHAND_HOSTILE_EXAMPLES is set.
+TIMEOUT_S = max(300.0, 0.2 * SCALED)
 
 
 def examples(default: int) -> int:

@@ -10,10 +10,10 @@ import time
 
 import msgspec
 import zenoh
-from hostile_settings import note
-from zenoh_helpers import connect_config
 
 from armhand.schemas import ERROR_CODES
+from tests.fixtures.zenoh_helpers import connect_config
+from tests.hostile.hostile_settings import note
 
 QUERY_TIMEOUT_S = 10.0
 

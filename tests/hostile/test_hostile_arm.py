@@ -13,15 +13,14 @@ import time
 
 import pytest
 from hypothesis import given
-from hostile_payloads import UNIONS, pack, payloads
-from hostile_settings import hostile
-from hostile_zenoh import ask, check_one_reply, served
-from sibling_modules import sibling_module
-from zenoh_helpers import free_port
 
 from armhand.schemas import KeySpace
+from tests.fixtures import arm_cell as arm_cell_module
+from tests.fixtures.zenoh_helpers import free_port
+from tests.hostile.hostile_payloads import UNIONS, pack, payloads
+from tests.hostile.hostile_settings import hostile
+from tests.hostile.hostile_zenoh import ask, check_one_reply, served
 
-arm_cell_module = sibling_module("arm", "arm_cell")
 ARM_KEYS = KeySpace(arm_cell_module.PREFIX)
 ARM_KIND, ARM_OPS, ARM_VALID = UNIONS["arm"]
 REFUSED_BEFORE_THE_WIRE = {"bad_request", "out_of_range", "unreachable", "forbidden"}

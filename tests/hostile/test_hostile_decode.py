@@ -22,10 +22,10 @@ import msgpack
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
-from hostile_payloads import KIN_KINDS, KIN_VALID, UNIONS, pack, payloads
-from hostile_settings import bounded, hostile, note
 
 from armhand.schemas import DEFAULT_MAX_PAYLOAD, BadRequest, decode
+from tests.hostile.hostile_payloads import KIN_KINDS, KIN_VALID, UNIONS, pack, payloads
+from tests.hostile.hostile_settings import bounded, hostile, note
 
 LIMIT_S = 5.0  # a hang or a quadratic blow-up, not a speed claim (those live in `armhand bench`)
 

@@ -12,7 +12,6 @@ from __future__ import annotations
 
 from hypothesis import given
 from hypothesis import strategies as st
-from hostile_settings import bounded, hostile
 
 from armhand.arm.protocol import (
     Conversation,
@@ -41,6 +40,7 @@ from armhand.arm.simulator.melfa_syntax import (
 )
 from armhand.hand import protocol as ssc
 from armhand.hand.simulator_parser import Ssc32LineReader, parse_line
+from tests.hostile.hostile_settings import bounded, hostile
 
 LIMIT_S = 5.0  # a hang or a quadratic blow-up, not a speed claim (those live in `armhand bench`)
 

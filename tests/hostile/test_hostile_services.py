@@ -22,17 +22,17 @@ import time
 
 import pytest
 import zenoh
+from hand_cell_loader import hand_cell, hand_cell_prefix
 from hypothesis import given
 from hypothesis import strategies as st
-from hostile_payloads import KIN_KINDS, KIN_VALID, UNIONS, pack, payloads
-from hand_cell_loader import hand_cell, hand_cell_prefix
-from hostile_settings import hostile
-from hostile_zenoh import LoopThread, ask, check_one_reply, served
-from zenoh_helpers import connect_config, free_port, listen_config
 
-from armhand.kinematics.service import KinematicsService
+from armhand.kinservice.service import KinematicsService
 from armhand.runtime import Node
 from armhand.schemas import KeySpace
+from tests.fixtures.zenoh_helpers import connect_config, free_port, listen_config
+from tests.hostile.hostile_payloads import KIN_KINDS, KIN_VALID, UNIONS, pack, payloads
+from tests.hostile.hostile_settings import hostile
+from tests.hostile.hostile_zenoh import LoopThread, ask, check_one_reply, served
 
 PREFIX = "armhand-hostile"
 KEYS = KeySpace(PREFIX)

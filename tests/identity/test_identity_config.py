@@ -15,7 +15,10 @@ import zenoh
 
 from armhand.runtime.identity import ENV, config_is_secured, identity_from_config, resolve
 from armhand.runtime.zenoh_config import (
-    add_arguments, add_require_identity_argument, identity_from_args, require_identity_from_args,
+    add_arguments,
+    add_require_identity_argument,
+    identity_from_args,
+    require_identity_from_args,
 )
 from armhand.schemas import KeySpace
 from armhand.schemas.keys import check_identity

@@ -1,8 +1,7 @@
 """Each host role's armhand wheels alone, in a fresh venv: what a lab host gets from
 `pip install`, with no uv and no workspace in sight.
 
-    from sibling_modules import sibling_module
-    roles = sibling_module("install", "roles")
+    from tests.install import roles
     venv = roles.role_venv("arm-pc")            # Path of the venv (built once per test run)
     subprocess.run([venv / "bin" / "armhand", "serve", "arm", "--help"], env=roles.venv_env(venv))
 
@@ -44,7 +43,7 @@ ROOT_ENV = "ARMHAND_ROLE_VENVS"
 
 # What each host installs (README and deploy/README say the same).
 ROLES: dict[str, tuple[str, ...]] = {
-    "arm-pc": ("armhand-arm", "armhand-kinematics", "armhand-coordinator", "armhand-client"),
+    "arm-pc": ("armhand-arm", "armhand-kinservice", "armhand-coordinator", "armhand-client"),
     "hand-pc": ("armhand-hand", "armhand-client"),
     "vision-pc": ("armhand-client", "armhand-coordinator"),
     "logger-pc": ("armhand-client[monitor]",),

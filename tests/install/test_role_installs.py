@@ -9,20 +9,22 @@ import subprocess
 from pathlib import Path
 
 import pytest
-import roles
+
+from tests.install import roles
 
 HERE = Path(__file__).resolve().parent
-pytestmark = pytest.mark.xdist_group("install")  # one worker builds and uses the venvs
+pytestmark = [pytest.mark.install, pytest.mark.timeout(1200)]  # the first test may build every venv (up to 900 s)
 
 # The armhand distributions each role ends up with, its requirements' dependencies included.
 _BASE = {"armhand-schemas", "armhand-runtime", "armhand-client"}
 EXPECTED_DISTRIBUTIONS = {
-    "arm-pc": _BASE | {"armhand-arm", "armhand-kinematics", "armhand-coordinator"},
+    "arm-pc": _BASE | {"armhand-arm", "armhand-kinematics", "armhand-kinservice", "armhand-coordinator"},
     "hand-pc": _BASE | {"armhand-hand"},
     "vision-pc": _BASE | {"armhand-coordinator", "armhand-kinematics"},
     "logger-pc": _BASE | {"armhand-kinematics"},
     "operator": _BASE,
-    "one-machine": _BASE | {"armhand-arm", "armhand-hand", "armhand-kinematics", "armhand-coordinator", "armhand-cell"},
+    "one-machine": _BASE | {"armhand-arm", "armhand-hand", "armhand-kinematics", "armhand-kinservice", "armhand-coordinator",
+                            "armhand-cell"},
 }
 ALL_COMMANDS = ("demo", "up", "sim cr1", "sim ssc32", "sim vision", "serve arm", "serve hand", "serve kin",
                 "serve coord", "arm", "hand", "coord", "kin", "state", "monitor", "record", "urdf", "router",

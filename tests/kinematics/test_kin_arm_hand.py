@@ -2,8 +2,9 @@
 
 import numpy as np
 import pytest
+
 from armhand.kinematics import ArmHand, xyzabc_to_matrix
-from kin_reference import HANDHUB, LOWER, UPPER, arm_fk, finger_tip, pose_errors
+from tests.kinematics.kin_reference import HANDHUB, LOWER, UPPER, arm_fk, finger_tip, pose_errors
 
 BASE = [100.0, 50.0, 0.0, 0.0, 0.0, 30.0]
 

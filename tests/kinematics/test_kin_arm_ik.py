@@ -2,8 +2,9 @@
 
 import numpy as np
 import pytest
+
 from armhand.kinematics import RV2A, matrix_to_xyzabc, wrap_degrees, xyzabc_to_matrix
-from kin_reference import LOWER, UPPER, arm_fk, arm_flag, pose_errors
+from tests.kinematics.kin_reference import LOWER, UPPER, arm_fk, arm_flag, pose_errors
 
 TOOL = [10.0, -20.0, 150.0, 30.0, -45.0, 60.0]
 BASE = [200.0, -100.0, 50.0, 5.0, -10.0, 90.0]

@@ -3,8 +3,9 @@ exactly)."""
 
 import numpy as np
 import pytest
+
 from armhand.kinematics import RV2A, wrap_degrees
-from kin_reference import LOWER, UPPER, melfa
+from tests.kinematics.kin_reference import LOWER, UPPER, melfa
 
 opw = pytest.importorskip("py_opw_kinematics")
 from py_opw_kinematics._internal import Robot as OpwCore

@@ -5,8 +5,9 @@ from importlib import resources
 
 import numpy as np
 import pytest
+
 from armhand.kinematics import RV2A, ArmDescription, HandDescription, Talos, xyzabc_to_matrix
-from kin_reference import ARM_A, ARM_D, ARM_OFFSET, HANDHUB, LOWER, UPPER, finger_base
+from tests.kinematics.kin_reference import ARM_A, ARM_D, ARM_OFFSET, HANDHUB, LOWER, UPPER, finger_base
 
 
 def _default_text(name):

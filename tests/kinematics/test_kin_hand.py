@@ -2,8 +2,9 @@
 
 import numpy as np
 import pytest
+
 from armhand.kinematics import Talos
-from kin_reference import FINGER_LOWER, FINGER_UPPER, finger_tip, pose_errors
+from tests.kinematics.kin_reference import FINGER_LOWER, FINGER_UPPER, finger_tip, pose_errors
 
 
 @pytest.fixture(scope="module")

@@ -4,6 +4,7 @@ import math
 
 import numpy as np
 import pytest
+
 from armhand.kinematics import (
     RV2A,
     MotionParams,
@@ -11,11 +12,11 @@ from armhand.kinematics import (
     TrapezoidProfile,
     UnreachableError,
     duration,
+    matrix_to_xyzabc,
     plan_arc,
     plan_mov,
     plan_mvs,
     track_joints,
-    matrix_to_xyzabc,
     xyzabc_to_matrix,
 )
 from armhand.kinematics.motion import MAX_JUMP_DEG, path_times

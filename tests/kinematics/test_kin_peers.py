@@ -2,6 +2,7 @@
 timed: their FK agrees with ours and their IK solutions go back through our FK to the target."""
 
 import numpy as np
+
 from armhand.kinematics import RV2A
 from armhand.tools.peer_kinematics import PEER_PACKAGES, check_against, load_peers
 

@@ -8,11 +8,11 @@ import math
 
 import numpy as np
 import pytest
-from zenoh_helpers import connect_config, listen_config
+from tests.fixtures.zenoh_helpers import connect_config, listen_config
 
 from armhand.client.cell import Cell
 from armhand.kinematics import RV2A, ArmHand, Talos, matrix_to_xyzabc
-from armhand.kinematics.service import KinematicsService
+from armhand.kinservice.service import KinematicsService
 from armhand.runtime import Node, Refused
 from armhand.schemas import KeySpace
 

@@ -2,8 +2,9 @@
 
 import numpy as np
 import pytest
+
 from armhand.kinematics import as_transform, invert_transform, matrix_to_xyzabc, wrap_degrees, xyzabc_to_matrix
-from kin_reference import melfa, pose_errors
+from tests.kinematics.kin_reference import melfa, pose_errors
 
 
 def test_vector_to_matrix_is_trans_rz_ry_rx():

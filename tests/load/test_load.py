@@ -9,7 +9,11 @@ import os
 import subprocess
 import sys
 
+import pytest
+
 from armhand.tools.load.run import format_rows
+
+pytestmark = pytest.mark.cell
 
 LOAD_S = float(os.environ.get("ARMHAND_LOAD_S", "60"))
 SUBSCRIBERS, COMMANDERS = 10, 5

@@ -11,15 +11,15 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import rerun as rr
-from zenoh_helpers import connect_config
 
 from armhand.client.monitor import record_command
 from armhand.client.monitor.pipeline import LoggingPipeline
 from armhand.client.monitor.session import monitor_cell, new_recording, settings_from_args
-from armhand.tools.synthetic_cell import SyntheticCell
 from armhand.runtime import Node
 from armhand.runtime.zenoh_config import add_arguments as add_zenoh_arguments
 from armhand.schemas import KeySpace
+from armhand.tools.synthetic_cell import SyntheticCell
+from tests.fixtures.zenoh_helpers import connect_config
 
 PREFIX = "armhand-monitor-test"
 

@@ -8,19 +8,17 @@ import time
 
 import numpy as np
 import pytest
-from monitor_harness import monitored, wait_until
-from recording import Recording, compose, latest_at
 
 from armhand.client.monitor import entity_paths as paths
 from armhand.kinematics import ArmHand, matrix_to_xyzabc, transform_error, xyzabc_to_matrix
+from tests.monitor.monitor_harness import monitored, wait_until
+from tests.monitor.recording import Recording, compose, latest_at
+
+pytestmark = pytest.mark.timeout(60)
 
 CELL = ArmHand()
 ARM_STATES = 40
 HAND_STATES = 120
-
-
-def run(coro):
-    return asyncio.run(asyncio.wait_for(coro, 60))
 
 
 def arm_trajectory(n: int) -> np.ndarray:
@@ -36,37 +34,33 @@ def hand_trajectory(n: int) -> np.ndarray:
     return lo + (hi - lo) * s
 
 
-def test_states_events_and_vision_land_in_the_recording(tmp_path, zenoh_endpoint):
+async def test_states_events_and_vision_land_in_the_recording(tmp_path, zenoh_endpoint):
     base = [100.0, -50.0, 20.0, 0.0, 0.0, 30.0]
     camera = [350.0, 0.0, 800.0, 180.0, 0.0, 0.0]
 
     target_T, _ = CELL.arm.fk(arm_trajectory(ARM_STATES)[-1], tool=CELL.tool, base=base)
 
-    async def body():
-        async with monitored(tmp_path, zenoh_endpoint, "--camera", "cam0=" + ",".join(map(str, camera)), "--joint-hz", "0") as m:
-            cell = m.publisher
-            cell.base = base
-            vision = cell.node.publisher(cell.node.keys.vision_objects("cam0"))
-            cell._vision["cam0"] = vision
-            await wait_until(lambda: vision._publisher.matching_status.matching)
-            arm_q, hand_q = arm_trajectory(ARM_STATES), hand_trajectory(HAND_STATES)
-            cell.publish_event("arm", "accepted", "mov to P1", op="mov", data={"target_pose": matrix_to_xyzabc(target_T).tolist()})
-            cell.publish_coord("running", 1, 3, elapsed_s=0.1)
-            for i in range(HAND_STATES):
-                if i % 3 == 0 and i // 3 < ARM_STATES:
-                    cell.publish_arm(arm_q[i // 3])
-                cell.publish_hand(hand_q[i])
-                await asyncio.sleep(0.002)
-            cell.publish_event("arm", "refused", "J3 = 300 deg is outside 50..170 deg", level="warning", op="mvj",
-                               data={"code": "out_of_range"})  # fmt: skip
-            cell.publish_event("arm", "alarm", "alarm 1300: servo off", level="error")
-            cell.publish_event("hand", "done", "hand move finished", op="move")
-            cell.publish_coord("done", 3, 3, elapsed_s=2.0)
-            cell.publish_vision("cam0", [("o1", "cube", [10.0, 20.0, 700.0, 0.0, 0.0, 90.0])], image_t=time.time())
-            await wait_until(lambda: m.pipeline.inbox.received >= ARM_STATES + HAND_STATES + 7)
-        return m, m.publisher
-
-    m, cell = run(body())
+    async with monitored(tmp_path, zenoh_endpoint, "--camera", "cam0=" + ",".join(map(str, camera)), "--joint-hz", "0") as m:
+        cell = m.publisher
+        cell.base = base
+        vision = cell.node.publisher(cell.node.keys.vision_objects("cam0"))
+        cell._vision["cam0"] = vision
+        await wait_until(lambda: vision._publisher.matching_status.matching)
+        arm_q, hand_q = arm_trajectory(ARM_STATES), hand_trajectory(HAND_STATES)
+        cell.publish_event("arm", "accepted", "mov to P1", op="mov", data={"target_pose": matrix_to_xyzabc(target_T).tolist()})
+        cell.publish_coord("running", 1, 3, elapsed_s=0.1)
+        for i in range(HAND_STATES):
+            if i % 3 == 0 and i // 3 < ARM_STATES:
+                cell.publish_arm(arm_q[i // 3])
+            cell.publish_hand(hand_q[i])
+            await asyncio.sleep(0.002)
+        cell.publish_event("arm", "refused", "J3 = 300 deg is outside 50..170 deg", level="warning", op="mvj",
+                           data={"code": "out_of_range"})  # fmt: skip
+        cell.publish_event("arm", "alarm", "alarm 1300: servo off", level="error")
+        cell.publish_event("hand", "done", "hand move finished", op="move")
+        cell.publish_coord("done", 3, 3, elapsed_s=2.0)
+        cell.publish_vision("cam0", [("o1", "cube", [10.0, 20.0, 700.0, 0.0, 0.0, 90.0])], image_t=time.time())
+        await wait_until(lambda: m.pipeline.inbox.received >= ARM_STATES + HAND_STATES + 7)
     stats = {row["key"]: row for row in m.pipeline.stats.as_rows()}
     assert stats["armhand-monitor-test/arm/state"]["messages"] == ARM_STATES
     assert stats["armhand-monitor-test/hand/state"]["messages"] == HAND_STATES
@@ -136,7 +130,7 @@ def assert_pose_m(T_metres: np.ndarray, T_mm: np.ndarray) -> None:
     assert dp < 0.01 and dr < 1e-5, (dp, dr)  # float32 storage: ~1e-7 relative
 
 
-def test_a_slow_logger_does_not_hold_up_the_subscriptions(tmp_path, zenoh_endpoint):
+async def test_a_slow_logger_does_not_hold_up_the_subscriptions(tmp_path, zenoh_endpoint):
     """While every batch takes 1 s to log, samples keep arriving at 100 Hz; nothing is
     lost, the logging catches up afterwards."""
     published = 150
@@ -150,20 +144,16 @@ def test_a_slow_logger_does_not_hold_up_the_subscriptions(tmp_path, zenoh_endpoi
 
         pipeline.cell.log_hand_states = slow
 
-    async def body():
-        async with monitored(tmp_path, zenoh_endpoint, before_start=slow_down) as m:
-            start = time.monotonic()
-            arrival_lag = []
-            for i in range(published):
-                m.publisher.publish_hand(hand_trajectory(published)[i])
-                await asyncio.sleep(0.01)
-                arrival_lag.append(i + 1 - m.pipeline.inbox.received)
-            elapsed = time.monotonic() - start
-            await wait_until(lambda: m.pipeline.inbox.received >= published)
-            backlog_seen = max(arrival_lag)
-        return m, elapsed, backlog_seen
-
-    m, elapsed, backlog_seen = run(body())
+    async with monitored(tmp_path, zenoh_endpoint, before_start=slow_down) as m:
+        start = time.monotonic()
+        arrival_lag = []
+        for i in range(published):
+            m.publisher.publish_hand(hand_trajectory(published)[i])
+            await asyncio.sleep(0.01)
+            arrival_lag.append(i + 1 - m.pipeline.inbox.received)
+        elapsed = time.monotonic() - start
+        await wait_until(lambda: m.pipeline.inbox.received >= published)
+        backlog_seen = max(arrival_lag)
     assert elapsed < 3.0  # publishing and receiving were never held up by the logging
     # Samples reached the inbox as they came (a blocked subscription would lag ~100 behind).
     assert backlog_seen <= 25
@@ -172,20 +162,16 @@ def test_a_slow_logger_does_not_hold_up_the_subscriptions(tmp_path, zenoh_endpoi
     assert sorted(rec.by_seq(paths.HAND_JOINTS, paths.HAND_SEQ, "Scalars:scalars")) == list(range(1, published + 1))
 
 
-def test_joint_transforms_are_capped_but_every_state_is_plotted(tmp_path, zenoh_endpoint):
-    async def body():
-        async with monitored(tmp_path, zenoh_endpoint, "--joint-hz", "20") as m:
-            J = hand_trajectory(100)
-            for i in range(100):
-                m.publisher.publish_hand(J[i])
-                await asyncio.sleep(0.005)
-            for _ in range(20):  # the hand rests: its final pose is logged once the interval has passed
-                m.publisher.publish_hand(J[-1], moving=False)
-                await asyncio.sleep(0.005)
-            await wait_until(lambda: m.pipeline.inbox.received >= 120)
-        return m
-
-    m = run(body())
+async def test_joint_transforms_are_capped_but_every_state_is_plotted(tmp_path, zenoh_endpoint):
+    async with monitored(tmp_path, zenoh_endpoint, "--joint-hz", "20") as m:
+        J = hand_trajectory(100)
+        for i in range(100):
+            m.publisher.publish_hand(J[i])
+            await asyncio.sleep(0.005)
+        for _ in range(20):  # the hand rests: its final pose is logged once the interval has passed
+            m.publisher.publish_hand(J[-1], moving=False)
+            await asyncio.sleep(0.005)
+        await wait_until(lambda: m.pipeline.inbox.received >= 120)
     rec = Recording(m.path)
     assert len(rec.rows[paths.HAND_JOINTS]) == 120
     hand_tf = rec.transforms(paths.TF_HAND, paths.HAND_SEQ)
@@ -196,38 +182,30 @@ def test_joint_transforms_are_capped_but_every_state_is_plotted(tmp_path, zenoh_
 
 
 @pytest.mark.parametrize("kind", ["objects", "image"])
-def test_unknown_vision_payloads_are_counted_not_fatal(tmp_path, zenoh_endpoint, kind):
-    async def body():
-        async with monitored(tmp_path, zenoh_endpoint) as m:
-            node = m.publisher.node
-            publisher = node.session.declare_publisher(f"{node.keys.prefix}/vision/camX/{kind}")
-            await wait_until(lambda: publisher.matching_status.matching)
-            publisher.put(b"\x93not a map")
-            m.publisher.publish_hand(hand_trajectory(2)[0])
-            await wait_until(lambda: m.pipeline.inbox.received >= 2)
-            publisher.undeclare()
-        return m
-
-    m = run(body())
+async def test_unknown_vision_payloads_are_counted_not_fatal(tmp_path, zenoh_endpoint, kind):
+    async with monitored(tmp_path, zenoh_endpoint) as m:
+        node = m.publisher.node
+        publisher = node.session.declare_publisher(f"{node.keys.prefix}/vision/camX/{kind}")
+        await wait_until(lambda: publisher.matching_status.matching)
+        publisher.put(b"\x93not a map")
+        m.publisher.publish_hand(hand_trajectory(2)[0])
+        await wait_until(lambda: m.pipeline.inbox.received >= 2)
+        publisher.undeclare()
     rec = Recording(m.path)
     assert any("camX" in text and level == "WARN" for text, level in rec.text_log(paths.MONITOR_LOG))
     assert len(rec.rows[paths.HAND_JOINTS]) == 1
 
 
-def test_an_alarm_standing_before_the_monitor_listened_is_logged_once(tmp_path, zenoh_endpoint):
+async def test_an_alarm_standing_before_the_monitor_listened_is_logged_once(tmp_path, zenoh_endpoint):
     from armhand.schemas.arm import Alarm
 
-    async def body():
-        async with monitored(tmp_path, zenoh_endpoint) as m:
-            cell = m.publisher
-            for i in range(3):
-                state = cell.arm_state(arm_trajectory(3)[i])
-                state.alarm = Alarm(no=1300, message="servo off")
-                cell.arm_pub.publish(state)
-            await wait_until(lambda: m.pipeline.inbox.received >= 3)
-        return m
-
-    m = run(body())
+    async with monitored(tmp_path, zenoh_endpoint) as m:
+        cell = m.publisher
+        for i in range(3):
+            state = cell.arm_state(arm_trajectory(3)[i])
+            state.alarm = Alarm(no=1300, message="servo off")
+            cell.arm_pub.publish(state)
+        await wait_until(lambda: m.pipeline.inbox.received >= 3)
     lines = Recording(m.path).text_log("/log/arm")
     assert lines == [("alarm 1300 standing: servo off", "ERROR")]
 
@@ -245,24 +223,20 @@ def tiny_png() -> bytes:
             + chunk(b"IDAT", zlib.compress(rows)) + chunk(b"IEND", b""))  # fmt: skip
 
 
-def test_camera_images_are_logged_bare_or_in_a_map(tmp_path, zenoh_endpoint):
+async def test_camera_images_are_logged_bare_or_in_a_map(tmp_path, zenoh_endpoint):
     from armhand.schemas import encode
 
     image_t = time.time() - 0.5
 
-    async def body():
-        async with monitored(tmp_path, zenoh_endpoint) as m:
-            node = m.publisher.node
-            publisher = node.session.declare_publisher(f"{node.keys.prefix}/vision/cam1/image")
-            await wait_until(lambda: publisher.matching_status.matching)
-            publisher.put(tiny_png())
-            await asyncio.sleep(0.25)  # past the batch: the next image does not replace this one
-            publisher.put(encode({"camera": "cam1", "image_t": image_t, "media_type": "image/png", "data": tiny_png()}))
-            await wait_until(lambda: m.pipeline.inbox.received >= 2)
-            publisher.undeclare()
-        return m
-
-    m = run(body())
+    async with monitored(tmp_path, zenoh_endpoint) as m:
+        node = m.publisher.node
+        publisher = node.session.declare_publisher(f"{node.keys.prefix}/vision/cam1/image")
+        await wait_until(lambda: publisher.matching_status.matching)
+        publisher.put(tiny_png())
+        await asyncio.sleep(0.25)  # past the batch: the next image does not replace this one
+        publisher.put(encode({"camera": "cam1", "image_t": image_t, "media_type": "image/png", "data": tiny_png()}))
+        await wait_until(lambda: m.pipeline.inbox.received >= 2)
+        publisher.undeclare()
     rec = Recording(m.path)
     rows = rec.rows[f"{paths.IMAGES}/cam1/image"]
     assert len(rows) == 2 and all(bytes(r["EncodedImage:blob"][0]) == tiny_png() for r in rows)
@@ -272,9 +246,9 @@ def test_camera_images_are_logged_bare_or_in_a_map(tmp_path, zenoh_endpoint):
 
 def test_an_unreachable_viewer_neither_loses_states_nor_holds_the_exit(tmp_path, zenoh_endpoint, monkeypatch):
     import rerun as rr
-    from zenoh_helpers import free_port
 
     from armhand.client.monitor import session
+    from tests.fixtures.zenoh_helpers import free_port
 
     monkeypatch.setattr(session, "FLUSH_TIMEOUT_S", 0.5)
     nobody = rr.GrpcSink(f"rerun+http://127.0.0.1:{free_port()}/proxy")  # no viewer listens there
@@ -288,8 +262,10 @@ def test_an_unreachable_viewer_neither_loses_states_nor_holds_the_exit(tmp_path,
             await wait_until(lambda: m.pipeline.inbox.received >= 100)
         return m
 
+    # Its own loop on purpose: "the exit" is asyncio.run's too (the loop's executor shuts down
+    # there), which a plugin-run coroutine test would leave until after the test.
     started = time.monotonic()
-    m = run(body())
+    m = asyncio.run(body())
     assert time.monotonic() - started < 20  # Rerun itself gives a missing viewer 5 s at disconnect
     rec = Recording(m.path)
     assert sorted(rec.by_seq(paths.HAND_JOINTS, paths.HAND_SEQ, "Scalars:scalars")) == list(range(1, 101))

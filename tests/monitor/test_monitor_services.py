@@ -7,22 +7,19 @@ import asyncio
 
 import numpy as np
 import pytest
-from monitor_harness import monitor_running
-from recording import Recording, compose, latest_at
 
 from armhand.client import Refused
 from armhand.client.monitor import entity_paths as paths
 from armhand.kinematics import Talos, transform_error
+from tests.fixtures import arm_cell as arm_cell_module
+from tests.fixtures import hand_cell as hand_cell_module
+from tests.monitor.monitor_harness import monitor_running
+from tests.monitor.recording import Recording, compose, latest_at
 
-# The device servers' own test cells (tests/arm, tests/hand), imported as namespace packages.
-arm_cell_module = pytest.importorskip("arm.arm_cell")
-hand_cell_module = pytest.importorskip("hand.hand_cell")
+pytestmark = pytest.mark.timeout(90)
+
 
 TARGET_Q = [20.0, 40.0, 110.0, 10.0, 50.0, 30.0]
-
-
-def run(coro):
-    return asyncio.run(asyncio.wait_for(coro, 90))
 
 
 def contiguous(seqs) -> bool:
@@ -30,21 +27,18 @@ def contiguous(seqs) -> bool:
     return seqs == list(range(seqs[0], seqs[-1] + 1))
 
 
-def test_monitor_follows_the_arm_server(tmp_path, zenoh_endpoint):
-    async def body():
-        async with arm_cell_module.arm_cell(tmp_path, zenoh_endpoint) as arm:
-            await arm.ready()
-            async with monitor_running(tmp_path, "--prefix", arm_cell_module.PREFIX, "--connect", zenoh_endpoint,
-                                       "--joint-hz", "0") as m:  # fmt: skip
-                await asyncio.sleep(0.5)  # a few states at rest
-                await arm.arm.mvj(TARGET_Q)
-                await arm.arm.wait_stop(timeout_s=15)
-                with pytest.raises(Refused):
-                    await arm.arm.mvj([0.0, 0.0, 300.0, 0.0, 0.0, 0.0])
-                await asyncio.sleep(0.5)
-            return m, arm.server.robot
-
-    m, robot = run(body())
+async def test_monitor_follows_the_arm_server(tmp_path, zenoh_endpoint):
+    async with arm_cell_module.arm_cell(tmp_path, zenoh_endpoint) as arm:
+        await arm.ready()
+        async with monitor_running(tmp_path, "--prefix", arm_cell_module.PREFIX, "--connect", zenoh_endpoint,
+                                   "--joint-hz", "0") as m:  # fmt: skip
+            await asyncio.sleep(0.5)  # a few states at rest
+            await arm.arm.mvj(TARGET_Q)
+            await arm.arm.wait_stop(timeout_s=15)
+            with pytest.raises(Refused):
+                await arm.arm.mvj([0.0, 0.0, 300.0, 0.0, 0.0, 0.0])
+            await asyncio.sleep(0.5)
+        robot = arm.server.robot
     rec = Recording(m.path)
     arm_rows = rec.by_seq(paths.ARM_JOINTS, paths.ARM_SEQ, "Scalars:scalars")
     assert len(arm_rows) >= 8 and contiguous(arm_rows)  # every state the server published meanwhile
@@ -65,21 +59,17 @@ def test_monitor_follows_the_arm_server(tmp_path, zenoh_endpoint):
     assert any(text.startswith("refused mvj") and "J3" in text and level == "WARN" for text, level in log)
 
 
-def test_monitor_follows_the_hand_server(tmp_path, zenoh_endpoint):
-    async def body():
-        async with hand_cell_module.hand_cell(tmp_path, zenoh_endpoint) as hand:
-            lo, hi = hand.server.cal.usable_lo, hand.server.cal.usable_hi
-            q = lo + 0.4 * (hi - lo)
-            q[0, :4] = 0.0
-            async with monitor_running(tmp_path, "--prefix", hand_cell_module.PREFIX, "--connect", zenoh_endpoint,
-                                       "--joint-hz", "0") as m:  # fmt: skip
-                await asyncio.sleep(0.3)
-                await hand.client.hand.move(q, ms=300)
-                await hand.client.hand.wait_stop(timeout_s=5)
-                await asyncio.sleep(0.3)
-            return m, q
-
-    m, q = run(body())
+async def test_monitor_follows_the_hand_server(tmp_path, zenoh_endpoint):
+    async with hand_cell_module.hand_cell(tmp_path, zenoh_endpoint) as hand:
+        lo, hi = hand.server.cal.usable_lo, hand.server.cal.usable_hi
+        q = lo + 0.4 * (hi - lo)
+        q[0, :4] = 0.0
+        async with monitor_running(tmp_path, "--prefix", hand_cell_module.PREFIX, "--connect", zenoh_endpoint,
+                                   "--joint-hz", "0") as m:  # fmt: skip
+            await asyncio.sleep(0.3)
+            await hand.client.hand.move(q, ms=300)
+            await hand.client.hand.wait_stop(timeout_s=5)
+            await asyncio.sleep(0.3)
     rec = Recording(m.path)
     rows = rec.by_seq(paths.HAND_JOINTS, paths.HAND_SEQ, "Scalars:scalars")
     assert len(rows) >= 30 and contiguous(rows)  # ~100 Hz from the server, none lost

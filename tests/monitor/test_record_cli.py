@@ -10,14 +10,14 @@ import sys
 
 import numpy as np
 import pytest
-from monitor_harness import PREFIX
-from recording import Recording
-from zenoh_helpers import connect_config
 
 from armhand.client.monitor import entity_paths as paths
-from armhand.tools.synthetic_cell import SyntheticCell
 from armhand.runtime import Node
 from armhand.schemas import KeySpace
+from armhand.tools.synthetic_cell import SyntheticCell
+from tests.fixtures.zenoh_helpers import connect_config
+from tests.monitor.monitor_harness import PREFIX
+from tests.monitor.recording import Recording
 
 CLI = [sys.executable, "-m", "armhand.client.cli.main"]
 

@@ -7,9 +7,9 @@ import socket
 
 import pytest
 import rerun as rr
-from zenoh_helpers import free_port
 
 from armhand.client.monitor.sinks import SinkError, add_sink_arguments, open_sinks, viewer_url
+from tests.fixtures.zenoh_helpers import free_port
 
 
 def sink_args(*argv: str) -> argparse.Namespace:

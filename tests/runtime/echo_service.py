@@ -6,7 +6,6 @@ import argparse
 import asyncio
 import sys
 
-
 from armhand.runtime import Refused, run_service, zenoh_config
 from armhand.schemas.common import Command
 

@@ -7,8 +7,7 @@ import math
 import msgpack
 import pytest
 
-from armhand.schemas import BadRequest, KeySpace, decode, encode, ops_of
-from armhand.schemas import arm, coord, events, hand, kin, vision
+from armhand.schemas import BadRequest, KeySpace, arm, coord, decode, encode, events, hand, kin, ops_of, vision
 from armhand.schemas.export import default_dir, schema_documents
 
 EYE = [[1.0, 0, 0, 0], [0, 1.0, 0, 0], [0, 0, 1.0, 0], [0, 0, 0, 1.0]]

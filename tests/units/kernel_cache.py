@@ -20,7 +20,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-from service_user import package_dirs
+from tests.units.service_user import package_dirs
 
 WARMUP = "import armhand.kinematics as k; k.warmup()"
 

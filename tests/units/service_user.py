@@ -13,7 +13,8 @@ import subprocess
 from pathlib import Path
 
 import pytest
-from sibling_modules import sibling_module
+
+from tests.install import roles
 
 USER = "armhand-test"  # not `armhand`: a test never touches a real installation's account
 # systemd's PATH for system services.
@@ -27,7 +28,7 @@ def install_bin(role: str) -> Path:
     """bin/ (`armhand`, `python`) of the install a host of `role` has: that role's wheels
     alone in a venv of Debian's python (tests/install/roles.py), root-owned and world-readable,
     so read-only to the service user."""
-    return sibling_module("install", "roles").role_venv(role) / "bin"
+    return roles.role_venv(role) / "bin"
 
 
 def service_user() -> pwd.struct_passwd:

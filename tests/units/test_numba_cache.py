@@ -14,9 +14,10 @@ import subprocess
 from pathlib import Path
 
 import pytest
-from service_user import as_user, clean_env, install_bin, needs_root, service_user
 
-pytestmark = [needs_root, pytest.mark.xdist_group("install")]  # the role venvs' worker
+from tests.units.service_user import as_user, clean_env, install_bin, needs_root, service_user
+
+pytestmark = [needs_root, pytest.mark.install]
 
 # Imports the kinematics, says where the kernel cache goes and whether numba's own locations
 # were usable; with "compile", first runs one small kernel (about a second: it is stored).

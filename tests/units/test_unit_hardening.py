@@ -12,7 +12,8 @@ import subprocess
 import sys
 
 import pytest
-from unit_files import Unit, all_units, load
+
+from tests.units.unit_files import Unit, all_units, load
 
 SERVICES = all_units()
 ids = [u.name for u in SERVICES]

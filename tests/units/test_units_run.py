@@ -16,14 +16,15 @@ from pathlib import Path
 
 import pytest
 import zenoh
-from armhand.kinematics import default_rv2a, matrix_to_xyzabc
-from kernel_cache import seed, warm_workspace
-from service_user import install_bin, needs_root, package_dirs, writable_as
-from unit_files import load
-from unit_lab import P, AliveWatch, Lab, ask, dump, request
-from unit_process import wait_until
 
-pytestmark = [needs_root, pytest.mark.xdist_group("install")]  # the role venvs' worker
+from armhand.kinematics import default_rv2a, matrix_to_xyzabc
+from tests.units.kernel_cache import seed, warm_workspace
+from tests.units.service_user import install_bin, needs_root, package_dirs, writable_as
+from tests.units.unit_files import load
+from tests.units.unit_lab import AliveWatch, Lab, P, ask, dump, request
+from tests.units.unit_process import wait_until
+
+pytestmark = [needs_root, pytest.mark.install]
 
 # token name -> (unit, host); the router runs on the arm PC, as in deploy/README.md.
 SERVICES = {

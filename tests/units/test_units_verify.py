@@ -15,7 +15,8 @@ import sys
 from pathlib import Path
 
 import pytest
-from unit_files import SYSTEMD, all_units
+
+from tests.units.unit_files import SYSTEMD, all_units
 
 SYSTEMD_ANALYZE = shutil.which("systemd-analyze")
 pytestmark = pytest.mark.skipif(SYSTEMD_ANALYZE is None, reason="systemd-analyze is not installed (Debian: systemd)")

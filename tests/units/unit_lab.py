@@ -9,20 +9,18 @@ import grp
 import os
 import shutil
 import subprocess
-import sys
 import threading
 import time
 from pathlib import Path
 
 import msgspec
 import zenoh
-from service_user import install_bin, service_user
-from unit_files import load
-from unit_process import Host, ServiceProcess, wait_until
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "deploy"))
-from deploy_helpers import CLI, DEPLOY, client_config  # noqa: E402
-from zenoh_helpers import free_port  # noqa: E402
+from tests.deploy.deploy_helpers import CLI, DEPLOY, client_config
+from tests.fixtures.zenoh_helpers import free_port
+from tests.units.service_user import install_bin, service_user
+from tests.units.unit_files import load
+from tests.units.unit_process import Host, ServiceProcess, wait_until
 
 P = "armhand"
 

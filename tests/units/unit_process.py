@@ -19,9 +19,9 @@ import subprocess
 from dataclasses import dataclass
 from pathlib import Path
 
-from polling import wait_until  # noqa: F401  (the folder's tests take it from here)
-from service_user import as_user, clean_env
-from unit_files import Unit, environment, exec_argv
+from tests.fixtures.polling import wait_until  # noqa: F401  (the folder's tests take it from here)
+from tests.units.service_user import as_user, clean_env
+from tests.units.unit_files import Unit, environment, exec_argv
 
 LAUNCHER = Path(__file__).with_name("unit_launch.py")
 INSTALL_BIN = "/opt/armhand/bin/"

@@ -15,15 +15,20 @@ import time
 from pathlib import Path
 
 import pytest
-from deploy_netns.netns_hosts import NetnsUnavailable, Topology
-from sibling_modules import sibling_module
-from walkthrough_machines import Machine, ensure_mount_points, remove_mount_points, serial_device, translate
-from walkthrough_script import REPO, pip_installs, walkthrough_steps
 
-pytestmark = pytest.mark.xdist_group("cell")
+from tests.deploy_netns.netns_hosts import NetnsUnavailable, Topology
+from tests.install import roles
+from tests.monitor.recording import Recording
+from tests.walkthrough.walkthrough_machines import (
+    Machine,
+    ensure_mount_points,
+    remove_mount_points,
+    serial_device,
+    translate,
+)
+from tests.walkthrough.walkthrough_script import REPO, pip_installs, walkthrough_steps
 
-roles = sibling_module("install", "roles")
-Recording = sibling_module("monitor", "recording").Recording
+pytestmark = [pytest.mark.cell, pytest.mark.timeout(1800)]  # builds every role venv, then five hosts
 LETTERS = {"arm-pc": "a", "hand-pc": "b", "vision-pc": "c", "logger-pc": "d", "operator": "e"}
 SERIAL = {"arm-pc": ("cr1", "arm"), "hand-pc": ("ssc32", "hand")}
 BUILD_LINE = "uv build --all-packages -o dist"

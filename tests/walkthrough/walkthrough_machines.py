@@ -23,14 +23,10 @@ import shutil
 import subprocess
 from pathlib import Path
 
-from deploy_netns.netns_hosts import Topology
-from deploy_netns.netns_process import HostProcess, run_once
-from sibling_modules import sibling_module
-from walkthrough_script import Step
-
-unit_files = sibling_module("units", "unit_files")
-service_user = sibling_module("units", "service_user")
-kernel_cache = sibling_module("units", "kernel_cache")
+from tests.deploy_netns.netns_hosts import Topology
+from tests.deploy_netns.netns_process import HostProcess, run_once
+from tests.units import kernel_cache, service_user, unit_files
+from tests.walkthrough.walkthrough_script import Step
 
 # The paths a lab host has of its own, as the README uses them.
 HOST_PATHS = ("/opt/armhand", "/etc/armhand", "/etc/systemd/system", "/var/lib/armhand", "/var/cache/armhand")

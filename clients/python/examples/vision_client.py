@@ -44,7 +44,15 @@ def main() -> None:
             image_t = time.time()  # take the picture here
             objects = detect()
             seq += 1
-            message = {"v": 1, "seq": seq, "run": run, "t": time.time(), "camera": args.camera, "image_t": image_t, "objects": objects}
+            message = {
+                "v": 1,
+                "seq": seq,
+                "run": run,
+                "t": time.time(),
+                "camera": args.camera,
+                "image_t": image_t,
+                "objects": objects,
+            }
             publisher.put(msgpack.packb(message))
             time.sleep(1.0 / args.rate)
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import argparse
 import asyncio
+import contextlib
 import importlib.util
 import os
 import signal
@@ -30,9 +31,13 @@ everything cleanly."""
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     view = parser.add_mutually_exclusive_group()
-    view.add_argument("--spawn", action="store_true", default=None, help="open the Rerun viewer (default when a display exists)")
+    view.add_argument(
+        "--spawn", action="store_true", default=None, help="open the Rerun viewer (default when a display exists)"
+    )
     view.add_argument("--no-view", action="store_true", help="no viewer and no recording")
-    parser.add_argument("--save", type=Path, default=Path("armhand-demo.rrd"), help="recording file (default %(default)s)")
+    parser.add_argument(
+        "--save", type=Path, default=Path("armhand-demo.rrd"), help="recording file (default %(default)s)"
+    )
     parser.add_argument("--label", default="cube", help="object to pick (default %(default)s)")
 
 
@@ -40,7 +45,9 @@ def _viewer_args(args: argparse.Namespace) -> list[str] | None:
     """The monitor command line for this run, or None when no view is wanted/available."""
     if args.no_view or importlib.util.find_spec("armhand.client.monitor.monitor_command") is None:
         return None
-    spawn = args.spawn if args.spawn is not None else bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
+    spawn = (
+        args.spawn if args.spawn is not None else bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
+    )
     return ["monitor", "--save", str(args.save), *(["--spawn"] if spawn else [])]
 
 
@@ -59,7 +66,9 @@ async def _demo(args: argparse.Namespace) -> int:
     print("starting the cell on simulators (CR1 on a pty at 9600 8E2, SSC-32 on a pty at 115200) ...", flush=True)
     try:
         await start_simulated_cell(supervisor, with_vision=True)
-        print(f"  up in {time.monotonic() - started:.1f} s: arm, hand, kin, coord, camera; router {supervisor.endpoint}")
+        print(
+            f"  up in {time.monotonic() - started:.1f} s: arm, hand, kin, coord, camera; router {supervisor.endpoint}"
+        )
         viewer = _viewer_args(args)
         if viewer:
             await supervisor.spawn("monitor", *viewer)
@@ -87,10 +96,8 @@ async def _demo(args: argparse.Namespace) -> int:
     except asyncio.CancelledError:
         print("\nstopping the cell ...", file=sys.stderr)
         if cell is not None:
-            try:
+            with contextlib.suppress(Exception):  # stopping anyway: the services are about to be ended
                 await asyncio.wait_for(cell.coord.stop(), 3)
-            except Exception:  # stopping anyway: the services are about to be ended
-                pass
         return 130
     except RuntimeError as error:
         print(f"armhand demo: {error}", file=sys.stderr)
@@ -104,16 +111,22 @@ async def _demo(args: argparse.Namespace) -> int:
 async def _wait_connected(cell: Cell, timeout: float = 30.0) -> None:
     """Until both device servers have their controllers on the line (tokens come first)."""
     async with asyncio.timeout(timeout):
-        while not ((await cell.arm.state(timeout)).get("connected") and (await cell.hand.state(timeout)).get("connected")):
+        while not (
+            (await cell.arm.state(timeout)).get("connected") and (await cell.hand.state(timeout)).get("connected")
+        ):
             await asyncio.sleep(0.1)
 
 
-def _summary(final: dict, pose: list[float], hand: dict, args: argparse.Namespace, viewer: list[str] | None, total_s: float) -> str:
+def _summary(
+    final: dict, pose: list[float], hand: dict, args: argparse.Namespace, viewer: list[str] | None, total_s: float
+) -> str:
     lines = [
         f"sequence {final['sequence']!r}: {final['state']}, {final['steps']} steps in {final.get('elapsed_s', 0):.1f} s"
         + (f" ({final['reason']})" if final.get("reason") else ""),
         "arm tool pose now: " + ", ".join(f"{v:.1f}" for v in pose),
-        "hand: " + ("moving" if hand.get("moving") else "stopped") + (", connected" if hand.get("connected") else ", NOT connected"),
+        "hand: "
+        + ("moving" if hand.get("moving") else "stopped")
+        + (", connected" if hand.get("connected") else ", NOT connected"),
         f"total run time {total_s:.1f} s",
     ]
     if viewer:

@@ -43,8 +43,14 @@ class Supervisor:
     `--zenoh-config deploy/hosts/arm-pc/routed.json5`): the children join that network and
     no local router is started; `join(config)` opens the supervisor's own session there."""
 
-    def __init__(self, prefix: str, endpoint: str | None = None, log_level: str = "warning", workdir: Path | None = None,
-                 network_flags: list[str] | None = None) -> None:
+    def __init__(
+        self,
+        prefix: str,
+        endpoint: str | None = None,
+        log_level: str = "warning",
+        workdir: Path | None = None,
+        network_flags: list[str] | None = None,
+    ) -> None:
         self.prefix = prefix
         self.endpoint = endpoint or f"tcp/127.0.0.1:{free_port()}"
         self.log_level = log_level
@@ -57,7 +63,15 @@ class Supervisor:
     def client_flags(self) -> list[str]:
         if self.network_flags is not None:
             return ["--prefix", self.prefix, *self.network_flags]
-        return ["--prefix", self.prefix, "--connect", self.endpoint, "--no-multicast-scouting", "--zenoh-mode", "client"]
+        return [
+            "--prefix",
+            self.prefix,
+            "--connect",
+            self.endpoint,
+            "--no-multicast-scouting",
+            "--zenoh-mode",
+            "client",
+        ]
 
     async def join(self, config) -> Node:
         """Use an existing network (a lab router) instead of a local router."""
@@ -84,7 +98,10 @@ class Supervisor:
 
     async def _launch(self, child: Child) -> Child:
         child.process = await asyncio.create_subprocess_exec(
-            *child.argv, stdin=asyncio.subprocess.DEVNULL, stdout=asyncio.subprocess.PIPE, stderr=asyncio.subprocess.STDOUT,
+            *child.argv,
+            stdin=asyncio.subprocess.DEVNULL,
+            stdout=asyncio.subprocess.PIPE,
+            stderr=asyncio.subprocess.STDOUT,
             env=dict(os.environ, PYTHONUNBUFFERED="1"),
         )
         self.children.append(child)
@@ -127,7 +144,9 @@ class Supervisor:
                     return
                 for child in self.children:
                     if child.process and child.process.returncode is not None:
-                        raise RuntimeError(f"{child.name} exited with {child.process.returncode}:\n" + "".join(child.output[-20:]))
+                        raise RuntimeError(
+                            f"{child.name} exited with {child.process.returncode}:\n" + "".join(child.output[-20:])
+                        )
                 await asyncio.sleep(0.2)
 
     def crashed(self) -> list[Child]:
@@ -151,7 +170,9 @@ class Supervisor:
             self.router = None
 
 
-async def start_simulated_cell(supervisor: Supervisor, *, with_vision: bool = False, router_process: bool = False) -> None:
+async def start_simulated_cell(
+    supervisor: Supervisor, *, with_vision: bool = False, router_process: bool = False
+) -> None:
     """Both simulators on ptys, then every service, then wait for their liveliness.
     `router_process`: the router runs as its own process instead of in the supervisor's."""
     cr1 = str(supervisor.workdir / "cr1")

@@ -27,7 +27,9 @@ SERVICES = ("arm", "hand", "kin", "coord")
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--sim", action="store_true", help="run on the CR1 and SSC-32 simulators (and a simulated camera)")
+    parser.add_argument(
+        "--sim", action="store_true", help="run on the CR1 and SSC-32 simulators (and a simulated camera)"
+    )
     parser.add_argument("--endpoint", help="router endpoint to listen on (default: a free port on 127.0.0.1)")
 
 
@@ -36,7 +38,9 @@ async def _serve_config(supervisor: Supervisor, args: argparse.Namespace) -> Non
     services = settings.get("services", list(SERVICES))
     unknown = [s for s in services if s not in SERVICES]
     if unknown:
-        raise SystemExit(f"armhand up: unknown service {', '.join(unknown)} in [up] services; choose from {', '.join(SERVICES)}")
+        raise SystemExit(
+            f"armhand up: unknown service {', '.join(unknown)} in [up] services; choose from {', '.join(SERVICES)}"
+        )
     if supervisor.network_flags is not None:
         await supervisor.join(config_from_args(args))
     else:
@@ -70,8 +74,12 @@ def run(args: argparse.Namespace) -> int:
 
 
 async def _up(args: argparse.Namespace) -> int:
-    supervisor = Supervisor(args.prefix, args.endpoint, log_level=args.log_level if args.log_level != "info" else "warning",
-                            network_flags=None if args.sim else _lab_network_flags(args))
+    supervisor = Supervisor(
+        args.prefix,
+        args.endpoint,
+        log_level=args.log_level if args.log_level != "info" else "warning",
+        network_flags=None if args.sim else _lab_network_flags(args),
+    )
     stop = asyncio.Event()
     loop = asyncio.get_running_loop()
     for signum in (signal.SIGINT, signal.SIGTERM):
@@ -81,16 +89,27 @@ async def _up(args: argparse.Namespace) -> int:
             await start_simulated_cell(supervisor, with_vision=True)
         else:
             await _serve_config(supervisor, args)
-        where = f"router at {supervisor.endpoint}" if supervisor.network_flags is None else "on the lab network " + " ".join(supervisor.network_flags)
+        where = (
+            f"router at {supervisor.endpoint}"
+            if supervisor.network_flags is None
+            else "on the lab network " + " ".join(supervisor.network_flags)
+        )
         print(f"cell up under prefix {args.prefix!r}; {where}")
         for child in supervisor.children:
             print(f"  {child.name:<10} pid {child.process.pid}")
-        print(f"join with: armhand state --connect {supervisor.endpoint} --no-multicast-scouting   (Ctrl-C stops the cell)", flush=True)
+        print(
+            f"join with: armhand state --connect {supervisor.endpoint} --no-multicast-scouting"
+            "   (Ctrl-C stops the cell)",
+            flush=True,
+        )
         while not stop.is_set():
             crashed = supervisor.crashed()
             if crashed:
                 for child in crashed:
-                    print(f"{child.name} exited with {child.process.returncode}:\n" + "".join(child.output[-20:]), file=sys.stderr)
+                    print(
+                        f"{child.name} exited with {child.process.returncode}:\n" + "".join(child.output[-20:]),
+                        file=sys.stderr,
+                    )
                 return 1
             try:
                 async with asyncio.timeout(0.5):

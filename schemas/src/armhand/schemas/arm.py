@@ -82,7 +82,9 @@ class SetPosition(Command, tag="set_position"):
 
     def __post_init__(self) -> None:
         if not checks.POSITION_NAME.match(self.name) or self.name in checks.RESERVED_POSITIONS:
-            raise ValueError(f"name {self.name!r} is not a writable position variable; use P followed by letters/digits, e.g. 'P1'")
+            raise ValueError(
+                f"name {self.name!r} is not a writable position variable; use P followed by letters/digits, e.g. 'P1'"
+            )
         if self.current == (self.target is not None):
             raise ValueError("give exactly one of target (vector or 4x4) and current: true")
         if self.target is not None:
@@ -96,7 +98,9 @@ class SetJoints(Command, tag="set_joints"):
 
     def __post_init__(self) -> None:
         if not checks.JOINT_NAME.match(self.name) or self.name == "J_CURR":
-            raise ValueError(f"name {self.name!r} is not a writable joint variable; use J followed by letters/digits, e.g. 'J1'")
+            raise ValueError(
+                f"name {self.name!r} is not a writable joint variable; use J followed by letters/digits, e.g. 'J1'"
+            )
         if self.current == (self.q is not None):
             raise ValueError("give exactly one of q (6 joint angles) and current: true")
         if self.q is not None:

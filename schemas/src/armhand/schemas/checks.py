@@ -84,7 +84,7 @@ def homogeneous(name: str, m: Sequence[Sequence[float]]) -> None:
 
     Exact, as the kinematics library (transforms.as_transform) requires: a tolerance here
     let 1.0000000001 through to a ValueError in the service (an `internal` refusal)."""
-    if any(a != b for a, b in zip(m[3], (0.0, 0.0, 0.0, 1.0))):
+    if any(a != b for a, b in zip(m[3], (0.0, 0.0, 0.0, 1.0), strict=True)):
         raise ValueError(f"{name} bottom row is {list(m[3])}; a homogeneous transform needs [0, 0, 0, 1]")
     r = [row[:3] for row in m[:3]]
     for i in range(3):
@@ -147,4 +147,6 @@ def batch_of(name: str, value: Any, item_shapes: set[tuple[int, ...]]) -> tuple[
         finite(name, value)
         return shape[1:], True
     wanted = " or ".join("x".join(map(str, s)) for s in sorted(item_shapes))
-    raise ValueError(f"{name} has shape {'x'.join(map(str, shape)) or 'scalar'}; {wanted}, or a list of them, is accepted")
+    raise ValueError(
+        f"{name} has shape {'x'.join(map(str, shape)) or 'scalar'}; {wanted}, or a list of them, is accepted"
+    )

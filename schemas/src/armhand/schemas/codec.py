@@ -17,7 +17,7 @@ DEFAULT_MAX_PAYLOAD = 1 << 20  # 1 MiB
 T = TypeVar("T")
 
 _encoder = msgspec.msgpack.Encoder()
-_decoders: dict[Any, msgspec.msgpack.Decoder] = {}
+_decoders: dict[Any, msgspec.msgpack.Decoder[Any]] = {}
 
 
 class BadRequest(ValueError):
@@ -34,14 +34,20 @@ def decode_plain(payload: bytes) -> Any:
     return msgspec.msgpack.decode(payload)
 
 
-def _decoder(kind: Any) -> msgspec.msgpack.Decoder:
+def _decoder(kind: Any) -> msgspec.msgpack.Decoder[Any]:
     decoder = _decoders.get(kind)
     if decoder is None:
         decoder = _decoders[kind] = msgspec.msgpack.Decoder(kind)
     return decoder
 
 
-def decode(payload: bytes | bytearray | memoryview | None, kind: type[T] | Any, *, max_bytes: int = DEFAULT_MAX_PAYLOAD, ops: tuple[str, ...] = ()) -> T:
+def decode(
+    payload: bytes | bytearray | memoryview | None,
+    kind: type[T] | Any,
+    *,
+    max_bytes: int = DEFAULT_MAX_PAYLOAD,
+    ops: tuple[str, ...] = (),
+) -> T:
     """Decode and validate ``payload`` as ``kind``; raise BadRequest with a clear sentence.
 
     ``ops``, when given, lists the accepted ``op`` values so an unknown op's refusal says
@@ -51,7 +57,8 @@ def decode(payload: bytes | bytearray | memoryview | None, kind: type[T] | Any, 
     if len(payload) > max_bytes:
         raise BadRequest(f"payload is {len(payload)} bytes; the limit is {max_bytes} bytes")
     try:
-        return _decoder(kind).decode(payload)
+        message: T = _decoder(kind).decode(payload)
+        return message
     except msgspec.ValidationError as error:
         raise BadRequest(_explain(str(error), ops)) from None
     except msgspec.DecodeError as error:
@@ -88,6 +95,6 @@ def refusal(code: str, message: str) -> bytes:
     return encode(Refusal(code=code, message=message))  # type: ignore[arg-type]
 
 
-def ops_of(*commands: type) -> tuple[str, ...]:
+def ops_of(*commands: type[msgspec.Struct]) -> tuple[str, ...]:
     """The 'op' tags of command classes, for error hints."""
-    return tuple(c.__struct_config__.tag for c in commands)
+    return tuple(str(c.__struct_config__.tag) for c in commands)  # every command has a string tag

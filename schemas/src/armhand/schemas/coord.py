@@ -7,8 +7,8 @@ from typing import Annotated, Literal
 import msgspec
 from msgspec import Meta
 
-from armhand.schemas.arm import ArmCommand
 from armhand.schemas import checks
+from armhand.schemas.arm import ArmCommand
 from armhand.schemas.common import Command, Flag, Message, Reply, Vec6
 from armhand.schemas.hand import HandCommand
 

@@ -12,7 +12,9 @@ from armhand.schemas.arm import Acquire, LeaseClient, Release, StartAt, TimeoutS
 from armhand.schemas.common import Command, HandJoints, Message, Mode, Reply
 
 DurationMs = Annotated[int, Meta(ge=0, le=65535, description="move duration, ms (SSC-32 T, up to 65535)")]
-Channel = Annotated[str, Meta(pattern=r"^([0-9]|[12][0-9]|3[01])$", description="SSC-32 channel 0..31, as a string key")]
+Channel = Annotated[
+    str, Meta(pattern=r"^([0-9]|[12][0-9]|3[01])$", description="SSC-32 channel 0..31, as a string key")
+]
 Pulse = Annotated[int, Meta(ge=500, le=2500, description="pulse width, us, 500..2500")]
 
 

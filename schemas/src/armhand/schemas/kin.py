@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Annotated, Any, Literal
+from typing import Annotated, Any, Literal, cast
 
 from msgspec import Meta
 
@@ -40,8 +40,8 @@ class ArmIkRequest(Request):
         shape, batched = checks.batch_of("target", self.target, {(6,), (4, 4)})
         _check_batch_size("target", self.target, shape)
         for i, item in enumerate(self.target if batched else [self.target]):
-            if shape == (4, 4):
-                checks.homogeneous(f"target[{i}]" if batched else "target", item)
+            if shape == (4, 4):  # batch_of checked it: a 4x4 of numbers
+                checks.homogeneous(f"target[{i}]" if batched else "target", cast("list[list[float]]", item))
         _pose_option("tool", self.tool)
         _pose_option("base", self.base)
 
@@ -86,7 +86,7 @@ class HandIkRequest(Request):
             for i, m in enumerate(self.T):
                 checks.finite(f"T[{i}]", m)
                 checks.homogeneous(f"T[{i}]", m)
-        else:
+        elif self.gen is not None:  # always, after the first check: exactly one of T and gen
             if checks.shape_of_safe(self.gen) != (5, 5):
                 raise ValueError("gen must be a 5x5 matrix: rows X, Y, Z, f1, f2; columns fingers 1..5")
             checks.finite("gen", self.gen)
@@ -103,19 +103,19 @@ class SystemFkRequest(Request):
         _pose_option("base", self.base)
 
 
-def _check_batch_size(name: str, value: list, item_shape: tuple[int, ...]) -> None:
+def _check_batch_size(name: str, value: list[Any], item_shape: tuple[int, ...]) -> None:
     if checks.shape_of_safe(value) != item_shape and len(value) > MAX_BATCH:
         raise ValueError(f"{name} has {len(value)} items; at most {MAX_BATCH} per request")
 
 
 class ArmFkReply(Reply, kw_only=True):
-    T: list
-    pose: list
+    T: list[Any]
+    pose: list[Any]
     flag: int | list[int]
 
 
 class ArmIkReply(Reply, kw_only=True):
-    q: list
+    q: list[Any]
 
 
 class ArmDurationReply(Reply, kw_only=True):
@@ -123,15 +123,15 @@ class ArmDurationReply(Reply, kw_only=True):
 
 
 class HandFkReply(Reply, kw_only=True):
-    T: list
-    gen: list
+    T: list[Any]
+    gen: list[Any]
 
 
 class HandIkReply(Reply, kw_only=True):
-    below: list
-    above: list
+    below: list[Any]
+    above: list[Any]
 
 
 class SystemFkReply(Reply, kw_only=True):
-    palm: list
-    tips: list
+    palm: list[Any]
+    tips: list[Any]

@@ -55,10 +55,19 @@ class OpwPeer(Peer):
         from py_opw_kinematics._internal import Robot
 
         d = arm.description
-        model = KinematicModel(a1=float(d.dh_a[1]), a2=-float(d.dh_a[3]), b=0.0, c1=float(d.dh_d[0]), c2=float(d.dh_a[2]),
-                               c3=float(d.dh_d[3]), c4=float(d.flange[2, 3]), offsets=(0.0,) * 6, flip_axes=(False,) * 6)
+        model = KinematicModel(
+            a1=float(d.dh_a[1]),
+            a2=-float(d.dh_a[3]),
+            b=0.0,
+            c1=float(d.dh_d[0]),
+            c2=float(d.dh_a[2]),
+            c3=float(d.dh_d[3]),
+            c4=float(d.flange[2, 3]),
+            offsets=(0.0,) * 6,
+            flip_axes=(False,) * 6,
+        )
         self.robot = Robot(model, degrees=True)
-        self.limits = [(float(lo), float(hi)) for lo, hi in zip(arm.lower, arm.upper)]
+        self.limits = [(float(lo), float(hi)) for lo, hi in zip(arm.lower, arm.upper, strict=True)]
 
     def native_q(self, q_deg):
         return tuple(float(x) for x in q_deg) if q_deg.ndim == 1 else np.ascontiguousarray(q_deg)
@@ -99,7 +108,9 @@ class EaikPeer(Peer):
         self.offset = np.asarray(d.theta_offset, dtype=float)
         self.flange = np.asarray(d.flange, dtype=float)
         self.flange_inv = np.linalg.inv(self.flange)
-        self.robot = DhRobot(np.radians(np.r_[d.dh_alpha[1:], 0.0]), np.r_[d.dh_a[1:], 0.0], np.asarray(d.dh_d, dtype=float))
+        self.robot = DhRobot(
+            np.radians(np.r_[d.dh_alpha[1:], 0.0]), np.r_[d.dh_a[1:], 0.0], np.asarray(d.dh_d, dtype=float)
+        )
         self.threads = max(1, len(os.sched_getaffinity(0)))  # our batch IK uses every core too
 
     def native_q(self, q_deg):
@@ -218,4 +229,6 @@ def check_against(peer: Peer, arm: RV2A, rng: np.random.Generator, n: int = 200)
             back, _ = arm.fk(solutions)
             residual = max(residual, float(np.abs(back - target).max()))
     share = found / (n // 4)
-    return PeerCheck(fk_error, residual, share, fk_error < FK_TOLERANCE and residual < peer.ik_tolerance and share >= 0.9)
+    return PeerCheck(
+        fk_error, residual, share, fk_error < FK_TOLERANCE and residual < peer.ik_tolerance and share >= 0.9
+    )

@@ -66,7 +66,11 @@ class SimulatedCellHarness:
         out = []
         for record in self.cr1.controller.motions:
             start = self.cr1.loop_time_of(record.started_at)
-            end = self.cr1.loop_time_of(record.ended_at) if record.ended_at is not None else start + record.planned_duration
+            end = (
+                self.cr1.loop_time_of(record.ended_at)
+                if record.ended_at is not None
+                else start + record.planned_duration
+            )
             out.append((start, end))
         return out
 

@@ -77,15 +77,21 @@ class SyntheticCell:
 
     def publish_hand(self, J: np.ndarray, *, moving: bool = True) -> bytes:
         pw = {str(ch): 1500 for ch in (7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 28, 29, 30, 31)}
-        return self.hand_pub.publish(HandState(connected=True, moving=moving, q=np.asarray(J, dtype=float).tolist(), pw=pw))
+        return self.hand_pub.publish(
+            HandState(connected=True, moving=moving, q=np.asarray(J, dtype=float).tolist(), pw=pw)
+        )
 
     def publish_event(self, device: str, kind: str, message: str, *, level: str = "info", op: str | None = None,
                       data: dict | None = None) -> bytes:
         publisher = {"arm": self.arm_events, "hand": self.hand_events, "coord": self.coord_events}[device]
         return publisher.publish(Event(kind=kind, level=level, message=message, op=op, data=data or {}))  # type: ignore[arg-type]
 
-    def publish_coord(self, state: str, step: int, steps: int, *, sequence: str = "pick", elapsed_s: float = 0.0) -> bytes:
-        return self.coord_pub.publish(CoordState(state=state, sequence=sequence, step=step, steps=steps, elapsed_s=elapsed_s))
+    def publish_coord(
+        self, state: str, step: int, steps: int, *, sequence: str = "pick", elapsed_s: float = 0.0
+    ) -> bytes:
+        return self.coord_pub.publish(
+            CoordState(state=state, sequence=sequence, step=step, steps=steps, elapsed_s=elapsed_s)
+        )
 
     def publish_vision(self, camera: str, objects: list[tuple[str, str, list[float]]], image_t: float) -> bytes:
         publisher = self._vision.get(camera)

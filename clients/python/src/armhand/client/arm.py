@@ -49,7 +49,9 @@ class ArmClient(DeviceClient):
         return await self.command("reset")
 
     # variables (SETPOSITION, SETJOINTSVAL)
-    async def set_position(self, name: str, target: Target = None, flag: int | None = None, current: bool = False) -> dict[str, Any]:
+    async def set_position(
+        self, name: str, target: Target = None, flag: int | None = None, current: bool = False
+    ) -> dict[str, Any]:
         return await self.command("set_position", name=name, target=target, flag=flag, current=current or None)
 
     async def set_joints(self, name: str, q: Any = None, current: bool = False) -> dict[str, Any]:

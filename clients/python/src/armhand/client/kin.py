@@ -21,7 +21,9 @@ class KinClient:
         return await self._c.call(self._keys.kin("arm/ik"), {"target": target, "tool": tool, "base": base})
 
     async def arm_duration(self, from_q: Any, op: str, target: Any, **speed: Any) -> float:
-        reply = await self._c.call(self._keys.kin("arm/duration"), {"from_q": from_q, "op": op, "target": target, **speed})
+        reply = await self._c.call(
+            self._keys.kin("arm/duration"), {"from_q": from_q, "op": op, "target": target, **speed}
+        )
         return reply["seconds"]
 
     async def hand_fk(self, q: Any) -> dict[str, Any]:

@@ -20,7 +20,9 @@ from armhand.runtime import NoService, Refused, RequestTimeout
 
 
 @asynccontextmanager
-async def lease(cell: Cell, client_id: str | None = None, devices: tuple[str, ...] = ("arm", "hand")) -> AsyncIterator[str]:
+async def lease(
+    cell: Cell, client_id: str | None = None, devices: tuple[str, ...] = ("arm", "hand")
+) -> AsyncIterator[str]:
     """Hold the motion lease of `devices` as `client_id` (default: this node's run id);
     yields the id. Released, and the token undeclared, on exit whatever happened."""
     connection = cell.connection

@@ -112,7 +112,11 @@ class MotionTracker:
     def _announce_start(self, move: RunningMove) -> None:
         if not move.seen_running:
             move.seen_running = True
-            what = f"{move.op} {move.description}" if move.op else "a move started outside this server (pendant or another PC)"
+            what = (
+                f"{move.op} {move.description}"
+                if move.op
+                else "a move started outside this server (pendant or another PC)"
+            )
             self._emit("started", what, op=move.op, data={"target": move.description})
 
     def _finish(self, move: RunningMove) -> None:

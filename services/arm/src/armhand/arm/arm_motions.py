@@ -36,7 +36,7 @@ from armhand.runtime import Refused
 from armhand.runtime.sync_start import check_start_at
 from armhand.schemas import arm as msg
 
-__all__ = ["ArmMotions", "WAIT_MODE_LIMIT_S"]
+__all__ = ["WAIT_MODE_LIMIT_S", "ArmMotions"]
 
 # The longest a move in mode 'wait' waits for the running one; clients wait a little longer.
 WAIT_MODE_LIMIT_S = 300.0

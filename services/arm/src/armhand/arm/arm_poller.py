@@ -85,7 +85,7 @@ class ArmPoller:
         self.model.q = np.array(report.q, dtype=np.float64)
         self._joints_read_at = answer.received_at
         if report.override is not None and 1 <= report.override <= 100:
-            self.model.update_settings(ovrd=int(round(report.override)))  # the controller knows best
+            self.model.update_settings(ovrd=round(report.override))  # the controller knows best
         self.tracker.on_joints(answer.serial)
 
     async def refresh_alarm(self) -> None:
@@ -108,7 +108,9 @@ class ArmPoller:
         answers = [await self.line.talk(link, query) for query in (QueryState(), QueryJoints(), QueryPosition())]
         for answer in answers:
             if not answer.ok or answer.result is None:
-                raise ValueError(f"the device answered {answer.text} with {answer.reply.raw!r}; is it a CR1 in MODE AUTO (Ext.)?")
+                raise ValueError(
+                    f"the device answered {answer.text} with {answer.reply.raw!r}; is it a CR1 in MODE AUTO (Ext.)?"
+                )
         state, joints, position = answers
         self.apply_state(state)
         self.apply_joints(joints)

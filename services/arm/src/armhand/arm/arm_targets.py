@@ -83,8 +83,11 @@ class VariableMirror:
             return KnownPose(system[name], None)
         known = self.positions.get(name)
         if known is None:
-            raise Refused("bad_request", f"{name} was not set through this server, so it cannot be checked before "
-                                         f"the move; set it first with set_position (name {name!r}, a target or current: true)")
+            raise Refused(
+                "bad_request",
+                f"{name} was not set through this server, so it cannot be checked before "
+                f"the move; set it first with set_position (name {name!r}, a target or current: true)",
+            )
         return known
 
     def joint_values(self, name: str, current_q: np.ndarray | None) -> np.ndarray:
@@ -156,8 +159,11 @@ def resolve_relative(target, mirror: VariableMirror, current: KnownPose | None, 
     if isinstance(target, str):
         name = _expression(target, "target")
         if "*" in name:
-            raise Refused("bad_request", f"an mvt target is one variable, a vector or a 4x4 (it is sent as P_CURR*{name}); "
-                                         "set_position the product first")
+            raise Refused(
+                "bad_request",
+                f"an mvt target is one variable, a vector or a 4x4 (it is sent as P_CURR*{name}); "
+                "set_position the product first",
+            )
         relative, setup, label = mirror.position(name, current, settings).xyzabc, (), name
     else:
         relative = literal_pose(target)

@@ -92,8 +92,11 @@ class MotionCheck:
         """MOV to a pose: the posture asked for, or the one of least joint travel."""
         solutions = self.robot.ik(target.xyzabc, tool=self.tool, base=self.base)
         if target.flag is not None and math.isnan(solutions[target.flag, 0]):
-            raise Refused("unreachable", f"{target.label} is out of reach in posture {posture(target.flag)}"
-                                         f"{self._frames_note()}; postures that reach it: {self._reachable_postures(solutions)}")
+            raise Refused(
+                "unreachable",
+                f"{target.label} is out of reach in posture {posture(target.flag)}"
+                f"{self._frames_note()}; postures that reach it: {self._reachable_postures(solutions)}",
+            )
         best = self.robot.ik_best(target.xyzabc, self.q_start, flag=target.flag, tool=self.tool, base=self.base)
         if best is None:
             raise Refused("unreachable", f"{target.label} is out of reach in every posture within the joint limits"
@@ -110,8 +113,11 @@ class MotionCheck:
                                          f"{posture(target.flag)}; change posture with mov first")
         solutions = self.robot.ik(target.xyzabc, tool=self.tool, base=self.base)
         if math.isnan(solutions[keep, 0]):
-            raise Refused("unreachable", f"{target.label} is out of reach in the current posture {posture(keep)}"
-                                         f"{self._frames_note()}; postures that reach it: {self._reachable_postures(solutions)}")
+            raise Refused(
+                "unreachable",
+                f"{target.label} is out of reach in the current posture {posture(keep)}"
+                f"{self._frames_note()}; postures that reach it: {self._reachable_postures(solutions)}",
+            )
         return plan_mvs(self._start_pose(), xyzabc_to_matrix(target.xyzabc), self.params, robot=self.robot)
 
     def plan_arc(self, kind: str, targets: list[PoseTarget]):
@@ -140,11 +146,17 @@ class MotionCheck:
         if track.first_invalid is not None:
             at = float(times[track.first_invalid])
             pose = motion.sample_xyzabc(at)
-            raise Refused("unreachable", f"the {op} path leaves the workspace or a joint limit in posture {keep} "
-                                         f"{at:.2f} s into the move, at {describe_pose(np.ravel(pose))}{self._frames_note()}")
+            raise Refused(
+                "unreachable",
+                f"the {op} path leaves the workspace or a joint limit in posture {keep} "
+                f"{at:.2f} s into the move, at {describe_pose(np.ravel(pose))}{self._frames_note()}",
+            )
         if track.first_jump is not None:
             at = float(times[track.first_jump])
-            raise Refused("unreachable", f"the {op} path passes a wrist singularity (J5 near 0) {at:.2f} s into "
-                                         f"the move in posture {keep}; move off it first (e.g. mvj with J5 away from 0) "
-                                         "or use mov")
+            raise Refused(
+                "unreachable",
+                f"the {op} path passes a wrist singularity (J5 near 0) {at:.2f} s into "
+                f"the move in posture {keep}; move off it first (e.g. mvj with J5 away from 0) "
+                "or use mov",
+            )
         return MotionPlan(duration, track.q[-1].copy())

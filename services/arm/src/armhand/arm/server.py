@@ -72,7 +72,7 @@ class ArmServer:
             msg.GetState: c.get_state, msg.WaitStop: c.wait_stop, msg.GetPosition: c.get_position,
             msg.GetFlag: c.get_flag, msg.GetJoints: c.get_joints,
             msg.Acquire: self._acquire, msg.Release: self._release,
-            **{kind: self.motions.move for kind in msg.MOTION_COMMANDS},
+            **dict.fromkeys(msg.MOTION_COMMANDS, self.motions.move),
         }  # fmt: skip
 
     # -- lifecycle ------------------------------------------------------------------------------
@@ -120,7 +120,9 @@ class ArmServer:
     def publish_state(self) -> None:
         self._state_pub.publish(self.state())
 
-    def emit(self, kind: str, message: str, *, level: str = "info", op: str | None = None, data: dict | None = None) -> None:
+    def emit(
+        self, kind: str, message: str, *, level: str = "info", op: str | None = None, data: dict | None = None
+    ) -> None:
         event = Event(kind=kind, level=level, message=message, op=op, data=data or {})  # type: ignore[arg-type]
         # Published on the next loop turn: a command's reply goes out first (the event is not
         # what the client waits for), and the order of events is kept.

@@ -59,12 +59,16 @@ class CellConfig:
 
     def grasp_offset(self, shape: str) -> tuple[float, ...]:
         if shape not in self.grasp_offsets:
-            raise CellConfigError(f"no grasp offset for shape {shape!r}; known: {', '.join(sorted(self.grasp_offsets))}")
+            raise CellConfigError(
+                f"no grasp offset for shape {shape!r}; known: {', '.join(sorted(self.grasp_offsets))}"
+            )
         return self.grasp_offsets[shape]
 
     def camera(self, name: str) -> np.ndarray:
         if name not in self.cameras:
-            raise CellConfigError(f"no camera {name!r} in {self.source}; known cameras: {', '.join(sorted(self.cameras)) or 'none'}")
+            raise CellConfigError(
+                f"no camera {name!r} in {self.source}; known cameras: {', '.join(sorted(self.cameras)) or 'none'}"
+            )
         return self.cameras[name]
 
 
@@ -97,7 +101,9 @@ def load_cell_config(path: str | Path | None = None) -> CellConfig:
         if "q" in spec:
             poses[name] = NamedPose(name, q=_vector(spec["q"], f"[poses] {name}.q", 6))
         elif "target" in spec:
-            poses[name] = NamedPose(name, target=_vector(spec["target"], f"[poses] {name}.target", 6), flag=spec.get("flag"))
+            poses[name] = NamedPose(
+                name, target=_vector(spec["target"], f"[poses] {name}.target", 6), flag=spec.get("flag")
+            )
         else:
             raise CellConfigError(f"{source}: pose {name!r} needs q (joints) or target (MELFA vector)")
     hand = Talos()

@@ -9,7 +9,6 @@ sequence, naming the step."""
 from __future__ import annotations
 
 import time
-
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -65,7 +64,9 @@ class Planner:
         self.vision = vision
         self.robot = robot or RV2A()
 
-    def plan(self, sequence: Sequence, start: ArmStart, hand_lo: np.ndarray | None, hand_hi: np.ndarray | None) -> list[PlannedStep]:
+    def plan(
+        self, sequence: Sequence, start: ArmStart, hand_lo: np.ndarray | None, hand_hi: np.ndarray | None
+    ) -> list[PlannedStep]:
         q, tool, base, params = np.array(start.q, dtype=float), start.tool, start.base, start.params
         planned = []
         # Detections are judged fresh as of the moment planning begins: following the earlier
@@ -102,9 +103,11 @@ class Planner:
             if hand is not None:
                 hand_ms = hand.get("ms")
                 if hand_ms is None:
-                    hand_ms = int(round(seconds * 1000)) if sync and seconds > 0 else 1000
+                    hand_ms = round(seconds * 1000) if sync and seconds > 0 else 1000
                     hand = {**hand, "ms": hand_ms}
-            planned.append(PlannedStep(index, step.name or f"step {index + 1}", arm, hand, sync, step.settle_ms, seconds, hand_ms))
+            planned.append(
+                PlannedStep(index, step.name or f"step {index + 1}", arm, hand, sync, step.settle_ms, seconds, hand_ms)
+            )
         return planned
 
     # -- parts --------------------------------------------------------------------------
@@ -138,15 +141,22 @@ class Planner:
         if command["op"] == "move" and lo is not None and not command.get("clamp"):
             q = np.array([[np.nan if v is None else v for v in row] for row in command["q"]], dtype=float)
             bad = ~np.isnan(q) & ((q < lo - 1e-9) | (q > hi + 1e-9))
-            for j, f in zip(*np.nonzero(bad)):
-                raise Refused("out_of_range", f"hand finger {f + 1} q{j + 1} = {q[j, f]:g} deg is outside its usable range "
-                              f"{lo[j, f]:.4g}..{hi[j, f]:.4g} deg")
+            for j, f in zip(*np.nonzero(bad), strict=True):
+                raise Refused(
+                    "out_of_range",
+                    f"hand finger {f + 1} q{j + 1} = {q[j, f]:g} deg is outside its usable range "
+                    f"{lo[j, f]:.4g}..{hi[j, f]:.4g} deg",
+                )
         return command
 
-    def _follow(self, op: str, arm: dict, q: np.ndarray, tool: Any, base: Any, params: MotionParams) -> tuple[float, np.ndarray]:
+    def _follow(
+        self, op: str, arm: dict, q: np.ndarray, tool: Any, base: Any, params: MotionParams
+    ) -> tuple[float, np.ndarray]:
         """Duration of the move and the joints it ends at; raises if it cannot be made."""
         target = arm["target"]
-        if isinstance(target, str) or (op in ("mvr", "mvr2", "mvr3", "mvc") and any(isinstance(t, str) for t in target)):
+        if isinstance(target, str) or (
+            op in ("mvr", "mvr2", "mvr3", "mvc") and any(isinstance(t, str) for t in target)
+        ):
             raise ValueError(f"{op} to variable {target!r} cannot be checked or timed here; give a vector or a 4x4")
         if op == "mvt":  # relative to the current tool frame
             T0, _ = self.robot.fk(q, tool=tool, base=base)
@@ -159,7 +169,9 @@ class Planner:
         t = np.linspace(0.0, motion.duration, PATH_SAMPLES)
         track = track_joints(motion, t, q, self.robot, tool, base)
         if track.first_invalid is not None:
-            raise UnreachableError(f"the {op} path leaves the workspace or a joint limit {t[track.first_invalid]:.2f} s into the move")
+            raise UnreachableError(
+                f"the {op} path leaves the workspace or a joint limit {t[track.first_invalid]:.2f} s into the move"
+            )
         return motion.duration, track.q[-1]
 
 
@@ -167,13 +179,22 @@ def _frame(target: Any, reset_name: str) -> Any:
     if isinstance(target, str):
         if target == reset_name:
             return None
-        raise ValueError(f"a {reset_name[2:].lower()} given as variable {target!r} cannot be followed here; give a vector or a 4x4")
+        raise ValueError(
+            f"a {reset_name[2:].lower()} given as variable {target!r} cannot be followed here; give a vector or a 4x4"
+        )
     return np.asarray(target, dtype=float)
 
 
 def _with_setting(params: MotionParams, command: dict[str, Any]) -> MotionParams:
     op = command["op"]
-    values = dict(spd=params.spd, ovrd=params.ovrd, jovrd=params.jovrd, acc=params.acc, dec=params.dec, rot_spd=params.rot_spd)
+    values = {
+        "spd": params.spd,
+        "ovrd": params.ovrd,
+        "jovrd": params.jovrd,
+        "acc": params.acc,
+        "dec": params.dec,
+        "rot_spd": params.rot_spd,
+    }
     if op == "accel":
         values["acc"] = command["acc"]
         values["dec"] = command.get("dec") or command["acc"]

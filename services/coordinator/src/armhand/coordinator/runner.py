@@ -14,7 +14,7 @@ from collections.abc import Callable
 from typing import Any
 
 from armhand.coordinator.planning import MOTION_OPS, PlannedStep
-from armhand.runtime import NoService, Node, Refused, RequestTimeout
+from armhand.runtime import Node, NoService, Refused, RequestTimeout
 from armhand.schemas import decode_plain, encode
 
 # How far ahead a synchronised start is set: enough for the arm server to finish an
@@ -44,7 +44,9 @@ class Runner:
         self.keys = keys = node.keys
         self.identity = identity
         self._on_progress = on_progress
-        self.cmd_keys = {d: keys.cmd_as(d, identity) if identity else getattr(keys, f"{d}_cmd") for d in ("arm", "hand")}
+        self.cmd_keys = {
+            d: keys.cmd_as(d, identity) if identity else getattr(keys, f"{d}_cmd") for d in ("arm", "hand")
+        }
         self.lease_token = keys.lease_of(identity, LEASE_CLIENT) if identity else keys.lease(LEASE_CLIENT)
 
     async def _call(self, device: str, command: dict[str, Any], timeout: float = 10.0) -> dict[str, Any]:
@@ -109,4 +111,8 @@ class Runner:
             self._call("arm", {"op": "stop"}, timeout=3.0), self._call("hand", {"op": "stop"}, timeout=3.0),
             return_exceptions=True,
         )
-        return [f"{device}: {result.reason}" for device, result in zip(("arm", "hand"), results) if isinstance(result, Aborted)]
+        return [
+            f"{device}: {result.reason}"
+            for device, result in zip(("arm", "hand"), results, strict=True)
+            if isinstance(result, Aborted)
+        ]

@@ -50,7 +50,16 @@ class SequenceBuilder:
     def step(self, *, name: str | None = None, arm: dict | None = None, hand: dict | None = None,
              pose: str | None = None, shape: str | None = None, vision: dict | None = None,
              sync: bool | None = None, settle_ms: int = 0) -> SequenceBuilder:
-        fields = dict(name=name, arm=arm, hand=hand, pose=pose, shape=shape, vision=vision, sync=sync, settle_ms=settle_ms)
+        fields = {
+            "name": name,
+            "arm": arm,
+            "hand": hand,
+            "pose": pose,
+            "shape": shape,
+            "vision": vision,
+            "sync": sync,
+            "settle_ms": settle_ms,
+        }
         self._steps.append({k: v for k, v in fields.items() if v is not None})
         return self
 
@@ -66,7 +75,9 @@ def _raised(offset: tuple[float, ...], mm: float) -> list[float]:
 
 
 def _in_world(place: tuple[float, ...], offset: list[float] | tuple[float, ...]) -> list[float]:
-    return matrix_to_xyzabc(xyzabc_to_matrix(np.asarray(place)) @ xyzabc_to_matrix(np.asarray(offset, dtype=float))).tolist()
+    return matrix_to_xyzabc(
+        xyzabc_to_matrix(np.asarray(place)) @ xyzabc_to_matrix(np.asarray(offset, dtype=float))
+    ).tolist()
 
 
 def pick_and_place(cell: CellConfig, label: str, *, camera: str | None = None, shape: str | None = None,

@@ -9,6 +9,7 @@ then use the identity keys, which the router's ACL lets only the coordinator use
 from __future__ import annotations
 
 import asyncio
+import contextlib
 import time
 from pathlib import Path
 from typing import Any
@@ -21,11 +22,10 @@ from armhand.coordinator.runner import Aborted, Runner
 from armhand.coordinator.sequences import SequenceError, load_sequence, pick_and_place
 from armhand.coordinator.vision import VisionTracker
 from armhand.kinematics.motion import MotionParams
-from armhand.runtime import NoService, Node, Refused, RequestTimeout
-from armhand.schemas import decode_plain, encode
+from armhand.runtime import Node, NoService, Refused, RequestTimeout
+from armhand.schemas import decode_plain, encode, ops_of
 from armhand.schemas.coord import COORD_COMMANDS, CoordCommand, CoordState, CoordStatusReply, CoordStop, Run, Sequence
 from armhand.schemas.events import Event
-from armhand.schemas import ops_of
 
 STATE_PERIOD_S = 0.2
 DEVICES = ("arm", "hand")
@@ -81,13 +81,17 @@ class Coordinator:
         service = key.rsplit("/", 1)[-1]
         (self.alive.add if alive else self.alive.discard)(service)
         if not alive and service in DEVICES and self._running():
-            asyncio.get_running_loop().create_task(self._abort("not_ready", f"the {service} server was lost (its liveliness token is gone)"))
+            asyncio.get_running_loop().create_task(
+                self._abort("not_ready", f"the {service} server was lost (its liveliness token is gone)")
+            )
 
     def _on_device_event(self, key: str, payload: bytes) -> None:
         event = decode_plain(payload)
         if self._running() and event.get("kind") in ("alarm", "error", "disconnected", "fault"):
             device = key.split("/")[-2]
-            asyncio.get_running_loop().create_task(self._abort("device_error", f"{device} {event.get('kind')}: {event.get('message')}"))
+            asyncio.get_running_loop().create_task(
+                self._abort("device_error", f"{device} {event.get('kind')}: {event.get('message')}")
+            )
 
     # -- commands -----------------------------------------------------------------------
 
@@ -118,15 +122,23 @@ class Coordinator:
                         return load_sequence(path)
                     except SequenceError as error:
                         raise Refused("bad_request", str(error)) from None
-        known = ["pick", "pick:<label>"] + sorted(p.stem for p in (self.sequences_dir or Path("/nonexistent")).glob("*.*ml"))
+        known = ["pick", "pick:<label>"] + sorted(
+            p.stem for p in (self.sequences_dir or Path("/nonexistent")).glob("*.*ml")
+        )
         raise Refused("bad_request", f"no stored sequence {name!r}; known: {', '.join(known)}")
 
     async def _start(self, command: Run) -> dict[str, Any]:
         if self._running():
-            raise Refused("busy", f"sequence {self.state.sequence!r} is running (step {self.state.step} of {self.state.steps}); send stop first")
+            raise Refused(
+                "busy",
+                f"sequence {self.state.sequence!r} is running (step {self.state.step} of {self.state.steps}); "
+                "send stop first",
+            )
         missing = [d for d in DEVICES if d not in self.alive]
         if missing:
-            raise Refused("not_ready", f"{' and '.join(missing)} server{'s are' if len(missing) > 1 else ' is'} not running")
+            raise Refused(
+                "not_ready", f"{' and '.join(missing)} server{'s are' if len(missing) > 1 else ' is'} not running"
+            )
         sequence = self._resolve(command)
         start = self._arm_start()
         lo, hi = await self._hand_limits()
@@ -146,13 +158,17 @@ class Coordinator:
         self.state = CoordState(state="running", sequence=sequence.name, step=0, steps=len(steps),
                                 remaining_s=sum(s.seconds for s in steps))
         self._task = asyncio.get_running_loop().create_task(self._execute(sequence.name, steps))
-        self._emit("started", f"sequence {sequence.name!r}: {len(steps)} steps", data={"predicted_s": self.state.remaining_s})
+        self._emit(
+            "started", f"sequence {sequence.name!r}: {len(steps)} steps", data={"predicted_s": self.state.remaining_s}
+        )
         return {"sequence": sequence.name, "steps": len(steps), "predicted_s": self.state.remaining_s}
 
     def _arm_start(self) -> ArmStart:
         s = self.arm_state
         if s is None or not s.get("connected"):
-            raise Refused("not_ready", "no state from a connected arm yet; is the arm server up and its controller connected?")
+            raise Refused(
+                "not_ready", "no state from a connected arm yet; is the arm server up and its controller connected?"
+            )
         q = np.array(s["q"], dtype=float)
         tool = None if not any(s.get("tool") or []) else np.array(s["tool"], dtype=float)
         base = None if not any(s.get("base") or []) else np.array(s["base"], dtype=float)
@@ -163,7 +179,9 @@ class Coordinator:
 
     async def _hand_limits(self) -> tuple[np.ndarray, np.ndarray]:
         try:
-            reply = decode_plain(await self.node.request(self.runner.cmd_keys["hand"], encode({"op": "limits"}), timeout=3.0))
+            reply = decode_plain(
+                await self.node.request(self.runner.cmd_keys["hand"], encode({"op": "limits"}), timeout=3.0)
+            )
         except (NoService, RequestTimeout, Refused) as error:
             raise Refused("not_ready", f"the hand server did not give its joint ranges: {error}") from None
         return np.array(reply["lo"], dtype=float), np.array(reply["hi"], dtype=float)
@@ -187,7 +205,9 @@ class Coordinator:
             return
         await self.runner.release_lease()
         elapsed = time.monotonic() - self._started
-        self.state = CoordState(state="done", sequence=name, step=len(steps), steps=len(steps), elapsed_s=elapsed, remaining_s=0.0)
+        self.state = CoordState(
+            state="done", sequence=name, step=len(steps), steps=len(steps), elapsed_s=elapsed, remaining_s=0.0
+        )
         self._emit("done", f"sequence {name!r} done in {elapsed:.2f} s", data={"elapsed_s": elapsed})
         self._publish()
 
@@ -196,10 +216,8 @@ class Coordinator:
         if task is None or task.done():
             return
         task.cancel()
-        try:
+        with contextlib.suppress(asyncio.CancelledError):
             await task
-        except asyncio.CancelledError:
-            pass
         await self._finish_aborted(code, reason)
 
     async def _finish_aborted(self, code: str, reason: str) -> None:
@@ -208,8 +226,15 @@ class Coordinator:
         unstopped = await self.runner.stop_devices()
         await self.runner.release_lease()
         elapsed = time.monotonic() - self._started
-        self.state = CoordState(state="aborted", sequence=self.state.sequence, step=self.state.step, steps=self.state.steps,
-                                elapsed_s=elapsed, remaining_s=None, reason=f"{code}: {reason}")
+        self.state = CoordState(
+            state="aborted",
+            sequence=self.state.sequence,
+            step=self.state.step,
+            steps=self.state.steps,
+            elapsed_s=elapsed,
+            remaining_s=None,
+            reason=f"{code}: {reason}",
+        )
         detail = f"; could not stop {', '.join(unstopped)}" if unstopped else ""
         self._emit("aborted", f"sequence {self.state.sequence!r} aborted at step {self.state.step}: {reason}{detail}",
                    level="error", data={"code": code, "reason": reason})
@@ -220,7 +245,9 @@ class Coordinator:
         self.state = CoordState(state="running", sequence=self.state.sequence, step=index + 1, steps=len(self._plan),
                                 elapsed_s=time.monotonic() - self._started, remaining_s=remaining)
         step = self._plan[index]
-        self._emit("progress", f"step {index + 1}/{len(self._plan)}: {step.name}", data={"step": index + 1, "name": step.name})
+        self._emit(
+            "progress", f"step {index + 1}/{len(self._plan)}: {step.name}", data={"step": index + 1, "name": step.name}
+        )
         self._publish()
 
     def _publish(self) -> None:

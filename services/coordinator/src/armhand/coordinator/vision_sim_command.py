@@ -21,7 +21,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--label", default="cube", help="object label (default %(default)s)")
     parser.add_argument("--at", nargs=4, type=float, default=[350.0, 0.0, 30.0, 0.0], metavar=("X", "Y", "Z", "YAW"),
                         help="object pose in the world (default 350 0 30 0)")
-    parser.add_argument("--moving", type=float, default=0.0, metavar="MM", help="move the object on a circle of this radius")
+    parser.add_argument(
+        "--moving", type=float, default=0.0, metavar="MM", help="move the object on a circle of this radius"
+    )
     parser.add_argument("--rate", type=float, default=10.0, help="detections per second (default %(default)s)")
     parser.add_argument("--cell", help="cell description TOML (default: packaged)")
 

@@ -154,7 +154,7 @@ def calibration_from_mapping(data: dict[str, Any], *, source: str | None = None)
 
     hand = data.get("hand", {})
     names = hand.get("finger_names")
-    finger_names = dict(zip(FINGERS, names)) if isinstance(names, list) and len(names) == 5 \
+    finger_names = dict(zip(FINGERS, names, strict=True)) if isinstance(names, list) and len(names) == 5 \
         else FINGER_NAMES
     return HandCalibration(tuple(joints), servos=servos,
                            mechanical_lo_deg=mechanical_lo, mechanical_hi_deg=mechanical_hi,

@@ -18,7 +18,6 @@ from collections import deque
 from collections.abc import Mapping
 from dataclasses import dataclass
 from types import MappingProxyType
-from typing import Union
 
 __all__ = [
     "CHANNELS",
@@ -45,7 +44,7 @@ __all__ = [
     "expected_reply_length",
 ]
 
-CHANNELS = range(0, 32)
+CHANNELS = range(32)
 PULSE_MIN_US = 500
 PULSE_MAX_US = 2500
 PULSE_OFF = 0  # `P0` switches the channel's pulse off
@@ -171,7 +170,7 @@ class StopServo:
         object.__setattr__(self, "channel", _check_channel(self.channel))
 
 
-Command = Union[GroupMove, QueryMoving, QueryPulses, QueryVersion, StopServo]
+Command = GroupMove | QueryMoving | QueryPulses | QueryVersion | StopServo
 
 
 def encode(command: Command) -> bytes:
@@ -239,7 +238,7 @@ class VersionReply:
     text: str
 
 
-Reply = Union[MovingReply, PulsesReply, VersionReply]
+Reply = MovingReply | PulsesReply | VersionReply
 
 
 class ReplyParser:
@@ -319,7 +318,7 @@ class ReplyParser:
             values = self._buffer[:count]
             del self._buffer[:count]
             return PulsesReply({channel: value * 10
-                                for channel, value in zip(command.channels, values)})
+                                for channel, value in zip(command.channels, values, strict=True)})
         # QueryVersion: text up to CR
         end = self._buffer.find(TERMINATOR)
         if end < 0:

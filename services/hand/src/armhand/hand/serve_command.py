@@ -25,7 +25,9 @@ The port is a serial device (/dev/ttyUSB0) or a simulator's pseudo-terminal
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--port", help="serial port or pty path, e.g. /dev/ttyUSB0 or /tmp/ssc32")
     parser.add_argument("--baud", type=int, help="baud rate, 8N1 (default 115200)")
-    parser.add_argument("--calibration", metavar="FILE", help="hand calibration TOML (default: the packaged TALOS file)")
+    parser.add_argument(
+        "--calibration", metavar="FILE", help="hand calibration TOML (default: the packaged TALOS file)"
+    )
     parser.add_argument("--state-hz", type=float, help="maximum HandState rate (default 100)")
     parser.add_argument("--default-ms", type=int, help=f"move duration when a move gives none (default {DEFAULT_MS})")
     add_require_identity_argument(parser, "hand")

@@ -17,14 +17,21 @@ import numpy as np
 
 from armhand.hand.calibration import HandCalibration
 from armhand.hand.protocol import (
-    GroupMove, QueryMoving, QueryPulses, QueryVersion, RemoteProtocolError, ReplyParser, StopServo, encode,
+    GroupMove,
+    QueryMoving,
+    QueryPulses,
+    QueryVersion,
+    RemoteProtocolError,
+    ReplyParser,
+    StopServo,
+    encode,
 )
 from armhand.runtime import Node, Refused
 from armhand.runtime.device_link import DeviceLink, NotConnected
 from armhand.runtime.line_health import emit_line_fault
 from armhand.runtime.motion_lease import MotionLease
-from armhand.runtime.sync_start import check_start_at, sleep_until_send
 from armhand.runtime.serial_link import LineFraming, SerialLink, SerialTimeout
+from armhand.runtime.sync_start import check_start_at, sleep_until_send
 from armhand.schemas import hand as msg
 from armhand.schemas import ops_of
 from armhand.schemas.events import Event
@@ -43,8 +50,15 @@ class HandServer:
         self.cal = calibration
         self.channels = tuple(sorted(calibration.channels))
         self.framing = LineFraming(baud)
-        self.link = DeviceLink(port, self.framing, handshake=self._handshake, on_change=self._link_changed, log=node.log,
-                               on_fault=self._line_fault, answer_errors=(RemoteProtocolError,))
+        self.link = DeviceLink(
+            port,
+            self.framing,
+            handshake=self._handshake,
+            on_change=self._link_changed,
+            log=node.log,
+            on_fault=self._line_fault,
+            answer_errors=(RemoteProtocolError,),
+        )
         self.state_period = 1.0 / state_hz
         self.default_ms = default_ms
         self.pulses: dict[int, int] = {}
@@ -182,7 +196,9 @@ class HandServer:
     def publish_state(self) -> None:
         self._state_pub.publish(self.state())
 
-    def emit(self, kind: str, message: str, *, level: str = "info", op: str | None = None, data: dict | None = None) -> None:
+    def emit(
+        self, kind: str, message: str, *, level: str = "info", op: str | None = None, data: dict | None = None
+    ) -> None:
         self._event_pub.publish(Event(kind=kind, level=level, message=message, op=op, data=data or {}))  # type: ignore[arg-type]
 
     # -- commands -----------------------------------------------------------------------
@@ -228,7 +244,10 @@ class HandServer:
             generation = self._stop_generation
             await self._wait_idle(timeout_s)
             if generation != self._stop_generation:
-                raise Refused("busy", "a stop cancelled this move while it waited for the running one (mode 'wait'); nothing was sent")
+                raise Refused(
+                    "busy",
+                    "a stop cancelled this move while it waited for the running one (mode 'wait'); nothing was sent",
+                )
             return
         raise Refused("busy", "the hand is moving; send mode 'now' to pre-empt the move or 'wait' to queue after it")
 
@@ -237,7 +256,9 @@ class HandServer:
         check = self.cal.check_joints(q, clamp=command.clamp)
         if not check.ok:
             raise Refused("out_of_range", check.describe() + "; pass clamp: true to move to the range ends instead")
-        clamped = [msg.Clamped(finger=c.finger, joint=c.joint, asked=c.angle_deg, used=c.clamped_deg) for c in check.clamped]
+        clamped = [
+            msg.Clamped(finger=c.finger, joint=c.joint, asked=c.angle_deg, used=c.clamped_deg) for c in check.clamped
+        ]
         if not check.pulses:
             return msg.HandMoveReply(clamped=clamped, ms=0)  # every joint NaN: MOVEHAND leaves all of them
         ms = self.default_ms if command.ms is None else command.ms
@@ -251,10 +272,16 @@ class HandServer:
         for channel, pulse in sorted(pulses.items()):
             joint = self.cal.joint_of(channel)
             if joint is None:
-                raise Refused("out_of_range", f"channel {channel} is not wired to the hand; hand channels are {', '.join(map(str, self.channels))}")
+                raise Refused(
+                    "out_of_range",
+                    f"channel {channel} is not wired to the hand; "
+                    f"hand channels are {', '.join(map(str, self.channels))}",
+                )
             lo, hi = self.cal.pulse_range(joint.finger, joint.joint)
             if not lo <= pulse <= hi:
-                raise Refused("out_of_range", f"channel {channel} ({joint}): {pulse} us asked, its servo takes {lo}..{hi} us")
+                raise Refused(
+                    "out_of_range", f"channel {channel} ({joint}): {pulse} us asked, its servo takes {lo}..{hi} us"
+                )
         self._require_link()
         await self._gate(None)
         await self._send_move(GroupMove.from_pulses(pulses, time_ms=command.ms), "move_pulses")
@@ -282,7 +309,9 @@ class HandServer:
         except SerialTimeout:
             raise Refused("timeout", "the SSC-32 did not acknowledge the move (no answer to Q)") from None
         except RemoteProtocolError as error:
-            raise Refused("device_error", f"the SSC-32 answered the move's Q with garbage ({error}); check the line") from None
+            raise Refused(
+                "device_error", f"the SSC-32 answered the move's Q with garbage ({error}); check the line"
+            ) from None
         self._last_move_sent = asyncio.get_running_loop().time()
         self.targets.update({servo.channel: servo.pulse_us for servo in move.servos})
         self.moving = moving
@@ -310,7 +339,9 @@ class HandServer:
         except SerialTimeout:
             raise Refused("timeout", "the SSC-32 did not acknowledge the stop (no answer to Q)") from None
         except RemoteProtocolError as error:
-            raise Refused("device_error", f"the SSC-32 answered the stop's Q with garbage ({error}); check the line") from None
+            raise Refused(
+                "device_error", f"the SSC-32 answered the stop's Q with garbage ({error}); check the line"
+            ) from None
         if still_moving:
             self.node.log.warning("stop_not_confirmed", detail="Q answered '+' after STOP on every channel")
         self._last_move_sent = asyncio.get_running_loop().time()
@@ -318,7 +349,12 @@ class HandServer:
         was_moving = self.moving
         self.moving = False
         self._idle.set()
-        self.emit("stopped", "hand stopped" + (" mid-move" if was_moving else ""), op="stop", level="warning" if was_moving else "info")
+        self.emit(
+            "stopped",
+            "hand stopped" + (" mid-move" if was_moving else ""),
+            op="stop",
+            level="warning" if was_moving else "info",
+        )
         return {"was_moving": was_moving}
 
     async def _wait_idle(self, timeout_s: float) -> None:

@@ -15,13 +15,12 @@ from __future__ import annotations
 import argparse
 import sys
 
-from armhand.runtime import logs
-from armhand.runtime.simulator_process import FAULTS_HELP, run_simulator
-
 from armhand.hand.calibration import CalibrationError
 from armhand.hand.calibration_file import load_calibration
 from armhand.hand.simulator import SSC32_BAUD_RATES, Ssc32Simulator
 from armhand.hand.simulator_model import DEFAULT_VERSION
+from armhand.runtime import logs
+from armhand.runtime.simulator_process import FAULTS_HELP, run_simulator
 
 __all__ = ["HELP", "add_arguments", "run"]
 
@@ -58,7 +57,7 @@ def run(args: argparse.Namespace) -> int:
         return 2
     initial = None
     if args.initial_pulse is not None:
-        initial = {channel: args.initial_pulse for channel in calibration.channels}
+        initial = dict.fromkeys(calibration.channels, args.initial_pulse)
     simulator = Ssc32Simulator(baud=args.baud, link_path=args.link,
                                own_speed_us_per_s=calibration.own_speed_us_per_s(),
                                initial_pulses=initial, version=args.version_string,

@@ -22,13 +22,12 @@ import time
 from collections import deque
 from collections.abc import Mapping
 
-from armhand.runtime.line_faults import FaultSwitches
-from armhand.runtime.pty_link import PtyLink
-from armhand.runtime.serial_link import LineFraming
-
 from armhand.hand.calibration_file import default_calibration
 from armhand.hand.simulator_model import DEFAULT_VERSION, Ssc32Model
 from armhand.hand.simulator_parser import SimLine, Ssc32LineReader
+from armhand.runtime.line_faults import FaultSwitches
+from armhand.runtime.pty_link import PtyLink
+from armhand.runtime.serial_link import LineFraming
 
 __all__ = ["SSC32_BAUD_RATES", "Ssc32Simulator"]
 

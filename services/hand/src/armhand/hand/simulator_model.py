@@ -24,7 +24,6 @@ Behaviour modelled (the SSC-32's documented command set):
 from __future__ import annotations
 
 from collections import deque
-
 from collections.abc import Mapping
 from dataclasses import dataclass
 

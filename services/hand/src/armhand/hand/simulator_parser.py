@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import re
 from dataclasses import dataclass
-from typing import Union
 
 __all__ = [
     "SimGroupMove",
@@ -71,7 +70,7 @@ class SimStop:
     channel: int
 
 
-SimCommand = Union[SimGroupMove, SimQueryMoving, SimQueryPulses, SimVersion, SimStop]
+SimCommand = SimGroupMove | SimQueryMoving | SimQueryPulses | SimVersion | SimStop
 
 
 @dataclass(frozen=True)

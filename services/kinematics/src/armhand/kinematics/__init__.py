@@ -1,8 +1,9 @@
 """armhand.kinematics: closed-form RV-2A and TALOS kinematics and the CR1 motion-time model.
 
-Pure math (the only I/O is reading the robot-description TOML files); no Zenoh here (the
-kinematics service lives in its own module). Public units: mm and degrees, arm angles are
-the controller's q (the DH model's ``theta = q + [0, -90, -90, 0, 0, 180]``).
+Pure math (the only I/O is reading the robot-description TOML files); no Zenoh here: the
+kinematics service is its own distribution (armhand-kinservice), serving the answers of
+`armhand.kinematics.queries`. Public units: mm and degrees, arm angles are the controller's
+q (the DH model's ``theta = q + [0, -90, -90, 0, 0, 180]``).
 
     from armhand.kinematics import RV2A, Talos, ArmHand, xyzabc_to_matrix, matrix_to_xyzabc
     arm = RV2A()

@@ -55,7 +55,9 @@ def slerp(q0: ArrayLike, q1: ArrayLike, s: ArrayLike) -> FloatArray:
     return out
 
 
-def _flat_quaternions(q0: ArrayLike, q1: ArrayLike, lead: tuple[int, ...] | None = None) -> tuple[FloatArray, FloatArray]:
+def _flat_quaternions(
+    q0: ArrayLike, q1: ArrayLike, lead: tuple[int, ...] | None = None
+) -> tuple[FloatArray, FloatArray]:
     """Both quaternion arrays broadcast to one shape (..., 4) (with `lead` too), contiguous."""
     q0 = np.asarray(q0, dtype=np.float64)
     q1 = np.asarray(q1, dtype=np.float64)

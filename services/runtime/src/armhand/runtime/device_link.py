@@ -206,7 +206,9 @@ class DeviceLink:
         self.reason = reason
 
     def _changed(self, connected: bool, reason: str) -> None:
-        (self._log.info if connected else self._log.warning)("connected" if connected else "disconnected", reason=reason)
+        (self._log.info if connected else self._log.warning)(
+            "connected" if connected else "disconnected", reason=reason
+        )
         if not connected:
             self.health.failed("disconnected", reason)
         if self._on_change:

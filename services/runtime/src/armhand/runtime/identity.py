@@ -53,7 +53,9 @@ def _value(config: zenoh.Config, path: str) -> Any:
 
 def config_is_secured(config: zenoh.Config) -> bool:
     """Whether this config authenticates to its router: mTLS on, or a user/password set."""
-    return _value(config, "transport/link/tls/enable_mtls") is True or bool(_value(config, "transport/auth/usrpwd/user"))
+    return _value(config, "transport/link/tls/enable_mtls") is True or bool(
+        _value(config, "transport/auth/usrpwd/user")
+    )
 
 
 def identity_from_config(config: zenoh.Config) -> str | None:
@@ -83,7 +85,7 @@ def common_name(certificate_path: str) -> str:
     for rdn in decoded.get("subject", ()):
         for name, value in rdn:
             if name == "commonName":
-                return value
+                return str(value)
     raise ValueError(f"the client certificate {certificate_path} has no CN, so no identity; give --identity")
 
 

@@ -16,7 +16,7 @@ simulator adds device-specific faults (the CR1's alarm) on top of `FaultSwitches
 from __future__ import annotations
 
 import random
-from typing import Protocol
+from typing import TYPE_CHECKING, Protocol
 
 __all__ = ["LINE_FAULTS", "FaultSwitches", "LineFaults", "UnknownFault"]
 
@@ -62,6 +62,11 @@ class FaultSwitches:
     _dropped: bool = False
     # start() and stop() come from the simulator itself: no stubs here, so a simulator
     # without them fails loudly instead of silently not dropping its line.
+    if TYPE_CHECKING:
+
+        async def start(self) -> None: ...
+
+        async def stop(self) -> None: ...
 
     @property
     def faults(self) -> list[str]:

@@ -60,9 +60,11 @@ class LineHealth:
             return None
         rate = sum(c for _, c in self._trips) / took
         nominal = 1.0 / self.framing.char_time_s
-        return (f"the device answers slowly: the last {len(self._trips)} exchanges took {took * 1000:.0f} ms for "
-                f"{wire * 1000:.0f} ms of wire time ({rate:.0f} characters/s where {self.framing} carries {nominal:.0f}); "
-                "check the baud rate and the cable")
+        return (
+            f"the device answers slowly: the last {len(self._trips)} exchanges took {took * 1000:.0f} ms for "
+            f"{wire * 1000:.0f} ms of wire time ({rate:.0f} characters/s where {self.framing} carries {nominal:.0f}); "
+            "check the baud rate and the cable"
+        )
 
     def failed(self, kind: str, message: str) -> None:
         """An exchange failed: `kind` is one of FAULT_KINDS."""

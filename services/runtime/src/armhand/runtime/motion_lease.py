@@ -23,6 +23,9 @@ from __future__ import annotations
 
 import asyncio
 from collections.abc import Awaitable, Callable, Iterable
+from typing import Any
+
+import zenoh
 
 from armhand.runtime.errors import Refused
 from armhand.runtime.identity import caller, display
@@ -52,8 +55,8 @@ class MotionLease:
         # come and go), and an event set at each arrival for acquires waiting on one.
         self._present: set[str] = set()
         self._arrival = asyncio.Event()
-        self._lost_tasks: set[asyncio.Task] = set()
-        self._watch = None
+        self._lost_tasks: set[asyncio.Task[None]] = set()
+        self._watch: zenoh.Subscriber[Any] | None = None
 
     def start(self) -> None:
         """Watch every lease token, with and without identity (P/lease/**); call once the
@@ -83,9 +86,12 @@ class MotionLease:
         identity = caller()
         if identity is None and self.require_identity and op not in self.open_ops:
             keys = self.node.keys
-            raise Refused("forbidden", f"{op}: the {self.device} takes only {', '.join(sorted(self.open_ops))} from "
-                                       f"anonymous callers; send it on {keys.cmd_as(self.device, '*')[:-1]}<your identity> "
-                                       "(the client does with --identity or an mTLS/user-password Zenoh config)")
+            raise Refused(
+                "forbidden",
+                f"{op}: the {self.device} takes only {', '.join(sorted(self.open_ops))} from "
+                f"anonymous callers; send it on {keys.cmd_as(self.device, '*')[:-1]}<your identity> "
+                "(the client does with --identity or an mTLS/user-password Zenoh config)",
+            )
         if motion:
             self.check(client, op)
 
@@ -103,7 +109,7 @@ class MotionLease:
 
     # -- the ops ------------------------------------------------------------------------
 
-    async def acquire(self, client: str) -> dict:
+    async def acquire(self, client: str) -> dict[str, Any]:
         mine: Holder = (caller(), client)
         key = self.token_key(*mine)
         if self.holder is not None and self.holder != mine:
@@ -120,7 +126,7 @@ class MotionLease:
             self._say(f"{self.device} leased to {self.holder_name!r}", "info", mine)
         return {"holder": client, "identity": mine[0]}
 
-    async def release(self, client: str) -> dict:
+    async def release(self, client: str) -> dict[str, Any]:
         if self.holder is None:
             return {"holder": None}  # nothing to give back: releasing twice is harmless
         asking: Holder = (caller(), client)

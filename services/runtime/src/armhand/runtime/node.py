@@ -13,6 +13,7 @@ identity the query's key carries (None on the plain key)."""
 from __future__ import annotations
 
 import asyncio
+import contextlib
 import secrets
 import time
 from collections.abc import Awaitable, Callable
@@ -53,7 +54,7 @@ class Node:
         self.log = EventLog(name)
         self._loop = loop
         self._declared: list[Any] = []
-        self._in_flight: set[asyncio.Task] = set()
+        self._in_flight: set[asyncio.Task[None]] = set()
         self._closed = False
         # Benchmarks time the server's own share of a request with this: called on the loop
         # with the monotonic times a query reached this process and its reply went to Zenoh.
@@ -88,30 +89,33 @@ class Node:
         Raises NoService when nothing serves the key, Refused for a reply_err carrying a
         refusal, RequestTimeout when the service does not answer in time."""
         payload = body if isinstance(body, bytes | bytearray) else encode(body)
-        future: asyncio.Future = self._loop.create_future()
+        future: asyncio.Future[bytes] = self._loop.create_future()
 
         def settle(kind: str, data: bytes | None) -> None:
             if future.done():
                 return
             if kind == "ok":
-                future.set_result(data)
+                future.set_result(data or b"")
             elif kind == "err":
                 try:
                     refused = _REFUSAL.decode(data or b"")
                     future.set_exception(Refused(refused.code, refused.message))
                 except (msgspec.DecodeError, msgspec.ValidationError, ValueError):
                     # Zenoh's own query timeout comes as a reply error with a plain text payload.
-                    future.set_exception(RequestTimeout(f"{key}: no answer within {timeout} s ({(data or b'').decode(errors='replace')})"))
+                    future.set_exception(
+                        RequestTimeout(
+                            f"{key}: no answer within {timeout} s ({(data or b'').decode(errors='replace')})"
+                        )
+                    )
             else:
                 future.set_exception(NoService(f"nothing serves {key}; is that service running and reachable?"))
 
         def on_reply(reply: zenoh.Reply) -> None:  # Zenoh thread
             sample = reply.ok
             if sample is not None:
-                args = ("ok", sample.payload.to_bytes())
-            else:
-                args = ("err", reply.err.payload.to_bytes())
-            self._call_soon(settle, *args)
+                self._call_soon(settle, "ok", sample.payload.to_bytes())
+            elif (error := reply.err) is not None:
+                self._call_soon(settle, "err", error.payload.to_bytes())
 
         def on_done() -> None:  # Zenoh thread: the query is finished
             self._call_soon(settle, "none", None)
@@ -160,7 +164,7 @@ class Node:
         ops: tuple[str, ...] = (),
         max_bytes: int = DEFAULT_MAX_PAYLOAD,
         identity_key: str | None = None,
-    ) -> zenoh.Queryable:
+    ) -> zenoh.Queryable[Any]:
         """Declare a queryable; `handler(command)` is awaited on the event loop.
 
         With `identity_key` (a key expression ending in `/*`, e.g. `P/arm/cmd/as/*`) it is
@@ -170,7 +174,9 @@ class Node:
         query still gets exactly one reply (a wildcard covering both keys is answered by
         the plain one only)."""
 
-        def declare(on_key: str, caller_of: CallerOf, answered_elsewhere: Callable[[str], bool] | None = None):
+        def declare(
+            on_key: str, caller_of: CallerOf, answered_elsewhere: Callable[[str], bool] | None = None
+        ) -> zenoh.Queryable[Any]:
             def on_query(query: zenoh.Query) -> None:  # Zenoh thread
                 if answered_elsewhere is not None and answered_elsewhere(str(query.key_expr)):
                     query.drop()  # finalise without a reply: the other queryable gives the one reply
@@ -204,7 +210,7 @@ class Node:
         *,
         inline_bytes: int = 16 * 1024,
         max_bytes: int = DEFAULT_MAX_PAYLOAD,
-    ) -> zenoh.Queryable:
+    ) -> zenoh.Queryable[Any]:
         """Declare a queryable for a pure, thread-safe function of the request (no shared
         state, no I/O): small requests are answered on the Zenoh callback thread, which
         saves the event-loop hop; larger ones go to a worker thread so a Zenoh thread is
@@ -227,17 +233,21 @@ class Node:
 
         return self._declare_queryable(key, on_query)
 
-    def _declare_queryable(self, key: str, on_query: Callable[[zenoh.Query], None]) -> zenoh.Queryable:
+    def _declare_queryable(self, key: str, on_query: Callable[[zenoh.Query], None]) -> zenoh.Queryable[Any]:
         queryable = self.session.declare_queryable(key, zenoh.handlers.Callback(on_query), complete=True)
         self._declared.append(queryable)
         return queryable
 
-    def _start_answer(self, query, payload, handler, kind, ops, max_bytes, received_at, caller_of) -> None:
-        task = self._loop.create_task(self._answer(query, payload, handler, kind, ops, max_bytes, received_at, caller_of))
+    def _start_answer(self, query: zenoh.Query, payload: bytes | None, handler: Handler, kind: Any,
+                      ops: tuple[str, ...], max_bytes: int, received_at: float, caller_of: CallerOf) -> None:
+        task = self._loop.create_task(
+            self._answer(query, payload, handler, kind, ops, max_bytes, received_at, caller_of)
+        )
         self._in_flight.add(task)
         task.add_done_callback(self._in_flight.discard)
 
-    async def _answer(self, query, payload, handler, kind, ops, max_bytes, received_at, caller_of) -> None:
+    async def _answer(self, query: zenoh.Query, payload: bytes | None, handler: Handler, kind: Any,
+                      ops: tuple[str, ...], max_bytes: int, received_at: float, caller_of: CallerOf) -> None:
         try:
             # Set in this query's own task: concurrent queries each see their own caller.
             CALLER.set(caller_of(str(query.key_expr)))
@@ -272,7 +282,7 @@ class Node:
         finally:
             query.drop()
 
-    def subscribe(self, key: str, handler: SampleHandler) -> zenoh.Subscriber:
+    def subscribe(self, key: str, handler: SampleHandler) -> zenoh.Subscriber[Any]:
         """`handler(key, payload)` runs on the event loop for every sample."""
 
         def on_sample(sample: zenoh.Sample) -> None:  # Zenoh thread
@@ -282,7 +292,7 @@ class Node:
         self._declared.append(subscriber)
         return subscriber
 
-    def watch_alive(self, key_expr: str, handler: AliveHandler) -> zenoh.Subscriber:
+    def watch_alive(self, key_expr: str, handler: AliveHandler) -> zenoh.Subscriber[Any]:
         """`handler(key, alive)` on the event loop when a liveliness token comes or goes.
 
         history=True so a token declared before (or while) we subscribe is reported too."""
@@ -290,7 +300,9 @@ class Node:
         def on_sample(sample: zenoh.Sample) -> None:  # Zenoh thread
             self._call_soon(handler, str(sample.key_expr), sample.kind == zenoh.SampleKind.PUT)
 
-        subscriber = self.session.liveliness().declare_subscriber(key_expr, zenoh.handlers.Callback(on_sample), history=True)
+        subscriber = self.session.liveliness().declare_subscriber(
+            key_expr, zenoh.handlers.Callback(on_sample), history=True
+        )
         self._declared.append(subscriber)
         return subscriber
 
@@ -317,10 +329,8 @@ class Node:
             return
         self._closed = True
         for entity in reversed(self._declared):
-            try:
+            with contextlib.suppress(Exception):  # already gone with a broken session: nothing left to free
                 entity.undeclare()
-            except Exception:  # already gone with a broken session: nothing left to free
-                pass
         self._declared.clear()
         self.session.close()
 

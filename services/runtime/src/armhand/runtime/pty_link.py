@@ -101,7 +101,7 @@ class PtyLink:
         self._master: int | None = None
         self._slave: int | None = None
         self._slave_path: str | None = None
-        self._loop: asyncio.AbstractEventLoop | None = None
+        self._loop: asyncio.AbstractEventLoop  # set by open(): nothing is queued, read or timed before it
         self._output = _Pacer(framing.char_time_s)
         self._input = _Pacer(framing.char_time_s)
         self._output_timer: asyncio.TimerHandle | None = None
@@ -211,6 +211,8 @@ class PtyLink:
         self._schedule_output()
 
     def _read_ready(self) -> None:
+        if self._master is None:  # the reader is removed before the master is closed
+            return
         try:
             data = os.read(self._master, _READ_CHUNK)
         except BlockingIOError:
@@ -260,7 +262,8 @@ class PtyLink:
         master, slave = self._master, self._slave
         self._master = self._slave = None
         os.close(master)
-        os.close(slave)
+        if slave is not None:  # opened together with the master
+            os.close(slave)
         _log.debug("pty %s closed", self._slave_path)
 
     async def __aenter__(self) -> PtyLink:
@@ -273,9 +276,8 @@ class PtyLink:
 
 def _make_symlink(link: Path, target: str) -> None:
     """Point `link` at `target`; a stale symlink (e.g. from a killed run) is replaced."""
-    if link.exists() or link.is_symlink():
-        if not link.is_symlink():
-            raise LinkPathInUse(f"{link} exists and is not a symlink; refusing to replace it")
+    if link.exists() and not link.is_symlink():
+        raise LinkPathInUse(f"{link} exists and is not a symlink; refusing to replace it")
     temporary = link.with_name(f".{link.name}.{os.getpid()}.tmp")
     with contextlib.suppress(FileNotFoundError):
         temporary.unlink()

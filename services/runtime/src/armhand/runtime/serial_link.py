@@ -23,9 +23,9 @@ try:  # the maintained fork first; both expose the same function
     from serial_asyncio_fast import create_serial_connection as _create_serial_connection
 except ImportError:  # pragma: no cover - depends on the environment
     try:
-        from serial_asyncio import create_serial_connection as _create_serial_connection
+        from serial_asyncio import create_serial_connection as _create_serial_connection  # type: ignore[no-redef]
     except ImportError:
-        _create_serial_connection = None
+        _create_serial_connection = None  # type: ignore[assignment]  # open() says what to install
 
 __all__ = [
     "LineFraming",
@@ -292,7 +292,7 @@ class SerialLink:
             discarded += self.discard_input()
         return bytes(discarded)
 
-    async def _read(self, take, timeout: float | None, what: str) -> bytes:
+    async def _read(self, take: Callable[[], bytes | None], timeout: float | None, what: str) -> bytes:
         loop = asyncio.get_running_loop()
         deadline = None if timeout is None else loop.time() + timeout
         while True:

@@ -7,13 +7,14 @@ from __future__ import annotations
 import argparse
 import asyncio
 import signal
-from collections.abc import Awaitable, Callable
+from collections.abc import Callable, Coroutine
+from typing import Any
 
 from armhand.runtime import logs
 from armhand.runtime.node import Node
 from armhand.runtime.zenoh_config import config_from_args, keys_from_args
 
-ServiceMain = Callable[[Node, asyncio.Event], Awaitable[None]]
+ServiceMain = Callable[[Node, asyncio.Event], Coroutine[Any, Any, None]]
 
 
 def run_service(args: argparse.Namespace, name: str, main: ServiceMain, *, alive: bool = True) -> int:

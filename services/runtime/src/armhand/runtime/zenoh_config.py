@@ -21,7 +21,7 @@ def add_arguments(parser: argparse.ArgumentParser, *, with_defaults: bool = True
     `with_defaults=False`, so `armhand kin fk ... --connect X` works and a flag given before
     the sub-command is not reset by the sub-parser's default."""
 
-    def default(value):
+    def default(value: Any) -> Any:
         return value if with_defaults else argparse.SUPPRESS
 
     group = parser.add_argument_group("network (Zenoh)")

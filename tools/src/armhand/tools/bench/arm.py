@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
+import itertools
 import random
 import socket
 import statistics
@@ -102,7 +103,7 @@ class _Bench:
         received, replied = self.answered[-1]
         answers = list(self.server.line.recent_answers)[-lines:]
         spans = [answers[0].sent_at - received, replied - answers[-1].received_at]
-        spans += [later.sent_at - earlier.received_at for earlier, later in zip(answers, answers[1:], strict=False)]
+        spans += [later.sent_at - earlier.received_at for earlier, later in itertools.pairwise(answers)]
         return sum(spans) * 1000
 
 
@@ -126,7 +127,9 @@ async def _bench_cell() -> AsyncIterator[_Bench]:
         stop = asyncio.Event()
         task = asyncio.create_task(server.run(stop))
         client_thread = ClientThread()
-        client = await client_thread.call(lambda: Cell.open(prefix=PREFIX, connect=[endpoint], multicast_scouting=False))
+        client = await client_thread.call(
+            lambda: Cell.open(prefix=PREFIX, connect=[endpoint], multicast_scouting=False)
+        )
         try:
             async with asyncio.timeout(30):
                 while not server.line.connected:
@@ -291,7 +294,7 @@ async def _move_rows(bench: _Bench, op: str, lines: str, fields, n: int) -> list
     reply, off, inside, wire = [], [], [], []
     for i in range(n):
         mark = len(bench.sim.received)
-        _, started, replied = await bench.client_thread.timed(lambda: bench.client.arm.command(op, **fields(i)))
+        _, started, replied = await bench.client_thread.timed(lambda i=i: bench.client.arm.command(op, **fields(i)))
         answer = bench.server.line.last_answer
         setup, move = bench.command_lines_since(mark)[-2:]
         reply.append((replied - started) * 1000)
@@ -334,7 +337,9 @@ async def _echo_floor(bench: _Bench, n: int, pause_s: float) -> list[float]:
         times = []
         for _ in range(n + 5):
             await asyncio.sleep(pause_s)
-            _, started, replied = await bench.client_thread.timed(lambda: bench.client.node.request(key, b"\x80", timeout=5.0))
+            _, started, replied = await bench.client_thread.timed(
+                lambda: bench.client.node.request(key, b"\x80", timeout=5.0)
+            )
             times.append((replied - started) * 1000)
         return times[5:]
     finally:

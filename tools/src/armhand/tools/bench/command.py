@@ -54,7 +54,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     load = parser.add_argument_group("load")
     load.add_argument("--duration", type=float, metavar="S",
                       help=f"seconds of load (default {LOAD_ALONE_S:g}; {LOAD_IN_REPORT_S:g} within the whole report)")
-    load.add_argument("--subscribers", type=int, default=10, metavar="N", help="subscriber processes (default %(default)s)")
+    load.add_argument(
+        "--subscribers", type=int, default=10, metavar="N", help="subscriber processes (default %(default)s)"
+    )
     load.add_argument("--commanders", type=int, default=5, metavar="N", help="commanding clients (default %(default)s)")
 
 
@@ -80,7 +82,9 @@ def describe_machine() -> str:
             model = next((line.split(":", 1)[1].strip() for line in cpuinfo if line.startswith("model name")), model)
     except OSError:
         pass
-    return f"{model}, {os.cpu_count()} cores, Python {platform.python_version()}, {platform.system()} {platform.release()}"
+    return (
+        f"{model}, {os.cpu_count()} cores, Python {platform.python_version()}, {platform.system()} {platform.release()}"
+    )
 
 
 def describe_load() -> str:

@@ -42,8 +42,8 @@ async def measure_sync(cell: SimulatedCellHarness, steps: int) -> tuple[np.ndarr
     # Each arm motion against the hand move that started nearest to it.
     hand_starts = np.array([h[0] for h in hand])
     paired = [hand[int(np.argmin(np.abs(hand_starts - a[0])))] for a in arm]
-    starts = np.array([h[0] - a[0] for a, h in zip(arm, paired)])
-    ends = np.array([h[1] - a[1] for a, h in zip(arm, paired)])
+    starts = np.array([h[0] - a[0] for a, h in zip(arm, paired, strict=True)])
+    ends = np.array([h[1] - a[1] for a, h in zip(arm, paired, strict=True)])
     return starts, ends
 
 

@@ -38,7 +38,7 @@ async def _bench(baud: int, moves: int, state_seconds: float) -> list[dict]:
     cal = default_calibration()
     endpoint = _endpoint()
     folder = Path(tempfile.mkdtemp(prefix="armhand-bench-"))
-    sim = Ssc32Simulator(baud=baud, link_path=str(folder / "ssc32"), initial_pulses={ch: 1500 for ch in cal.channels})
+    sim = Ssc32Simulator(baud=baud, link_path=str(folder / "ssc32"), initial_pulses=dict.fromkeys(cal.channels, 1500))
     await sim.start()
     node = await Node.open(build_config(listen=[endpoint], multicast_scouting=False), KeySpace(PREFIX), "hand")
     server = HandServer(node, str(folder / "ssc32"), cal, baud=baud, state_hz=STATE_HZ)
@@ -95,7 +95,8 @@ async def _bench(baud: int, moves: int, state_seconds: float) -> list[dict]:
     p99 = lambda values: float(np.nanpercentile(values, 99) * 1e3)  # noqa: E731
     return [
         {"measure": "HandState rate", "value": state_rate, "unit": "msg/s",
-         "reference": 1 / poll_cycle_s, "reference_is": f"link maximum for Q + {len(chunks)} QP exchanges at {framing}"},
+         "reference": 1 / poll_cycle_s,
+         "reference_is": f"link maximum for Q + {len(chunks)} QP exchanges at {framing}"},
         {"measure": "move: request -> first byte on the line (p50)", "value": ms(to_first_byte), "unit": "ms",
          "reference": None, "reference_is": ""},
         {"measure": "move: request -> first byte on the line (p99)", "value": p99(to_first_byte), "unit": "ms",

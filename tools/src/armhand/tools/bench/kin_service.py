@@ -47,7 +47,9 @@ def serve_echo(endpoint: str) -> None:
 
 def _spawn(argv: list[str]) -> subprocess.Popen:
     env = dict(os.environ, PYTHONUNBUFFERED="1")
-    return subprocess.Popen(argv, stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True, env=env)
+    return subprocess.Popen(
+        argv, stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True, env=env
+    )
 
 
 async def _measure(kin_endpoint: str, echo_endpoint: str, count: int) -> list[dict]:
@@ -76,8 +78,13 @@ async def _measure(kin_endpoint: str, echo_endpoint: str, count: int) -> list[di
     finally:
         node.close()
     rows = [
-        {"query": name, "n": count, "p50_us": float(np.percentile(t, 50) * 1e6), "p99_us": float(np.percentile(t, 99) * 1e6)}
-        for (name, _, _), t in zip(targets, times)
+        {
+            "query": name,
+            "n": count,
+            "p50_us": float(np.percentile(t, 50) * 1e6),
+            "p99_us": float(np.percentile(t, 99) * 1e6),
+        }
+        for (name, _, _), t in zip(targets, times, strict=True)
     ]
     floor = rows[0]["p50_us"]
     for row in rows:

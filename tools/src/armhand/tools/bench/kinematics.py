@@ -58,7 +58,9 @@ def _note_row(name: str, note: str, operation: str = "-", n: int = 0) -> dict:
     return {"implementation": name, "peer": True, "measured": False, "operation": operation, "N": n, "note": note}
 
 
-def _peer_rows(peer: Peer, n: int, q: np.ndarray, T: np.ndarray, ours: dict, min_time: float, rounds: int) -> list[dict]:
+def _peer_rows(
+    peer: Peer, n: int, q: np.ndarray, T: np.ndarray, ours: dict, min_time: float, rounds: int
+) -> list[dict]:
     """The peer on the same joints and targets as ours at this N, with ours / theirs."""
     one = n == 1
     q_native = peer.native_q(q[0] if one else q)
@@ -67,7 +69,9 @@ def _peer_rows(peer: Peer, n: int, q: np.ndarray, T: np.ndarray, ours: dict, min
     ik = peer.ik_one if one else peer.ik_batch
     rows = [_row(peer.name, "fk", n, _best_seconds_per_call(lambda: fk(q_native), min_time, rounds))]
     if peer.ik_batch_max is not None and n > peer.ik_batch_max:
-        rows.append(_note_row(peer.name, f"not timed at this N: one pose per call (see N <= {peer.ik_batch_max})", "ik", n))
+        rows.append(
+            _note_row(peer.name, f"not timed at this N: one pose per call (see N <= {peer.ik_batch_max})", "ik", n)
+        )
     else:
         rows.append(_row(peer.name, "ik", n, _best_seconds_per_call(lambda: ik(T_native), min_time, rounds)))
     for row in rows:
@@ -111,9 +115,9 @@ def run_kinematics_bench(
         T, _ = arm.fk(q)
         if n == 1:
             q1, T1 = q[0].copy(), T[0].copy()
-            timed = (("fk", lambda: arm.fk(q1)), ("ik", lambda: arm.ik(T1)))
+            timed = (("fk", lambda q1=q1: arm.fk(q1)), ("ik", lambda T1=T1: arm.ik(T1)))
         else:
-            timed = (("fk", lambda: arm.fk(q)), ("ik", lambda: arm.ik(T)))
+            timed = (("fk", lambda q=q: arm.fk(q)), ("ik", lambda T=T: arm.ik(T)))
         for operation, call in timed:
             row = _row("armhand", operation, n, _best_seconds_per_call(call, min_time, rounds))
             ours[(operation, n)] = row["poses_per_s"]
@@ -138,7 +142,10 @@ def format_rows(rows: list[dict]) -> str:
             continue
         op = r.get("ik_kind") or ("ik (8 postures)" if r["operation"] == "ik" else r["operation"])
         ratio = f"{r['x_armhand']:>10.2f}" if "x_armhand" in r else " " * 10
-        lines.append(f"{r['implementation']:<28} {op:<22} {r['N']:>7} {r['poses_per_s']:>14,.0f} {r['us_per_pose']:>10.3f} {ratio}")
+        lines.append(
+            f"{r['implementation']:<28} {op:<22} {r['N']:>7} {r['poses_per_s']:>14,.0f} "
+            f"{r['us_per_pose']:>10.3f} {ratio}"
+        )
         if r["peer"] and "check" in r:
             checks[r["implementation"]] = r["check"]
     if checks:

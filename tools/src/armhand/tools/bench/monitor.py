@@ -59,8 +59,9 @@ def _scenario(folder: Path, name: str, arm_hz: float, hand_hz: float, seconds: f
         time.sleep(3.0)  # imports, URDF, subscriptions
         idle = _cpu_share(monitor.pid, 2.0)
         size_before = path.stat().st_size if path.exists() else 0  # the static scene, written at the start
-        publisher = subprocess.Popen([sys.executable, "-m", "armhand.tools.synthetic_cell", "--connect", endpoint, *zenoh,
-                                      "--duration", str(seconds), "--arm-hz", str(arm_hz), "--hand-hz", str(hand_hz)],
+        publisher = subprocess.Popen([sys.executable, "-m", "armhand.tools.synthetic_cell", "--connect", endpoint,
+                                      *zenoh, "--duration", str(seconds), "--arm-hz", str(arm_hz),
+                                      "--hand-hz", str(hand_hz)],
                                      stdout=subprocess.PIPE, text=True)  # fmt: skip
         time.sleep(2.0)  # the publisher's imports and discovery, then steady traffic
         busy = _cpu_share(monitor.pid, seconds - 2.5)
@@ -75,15 +76,21 @@ def _scenario(folder: Path, name: str, arm_hz: float, hand_hz: float, seconds: f
         monitor.wait(60)
     arm_rows, hand_rows = _rows(path, "/plots/arm/joints"), _rows(path, "/plots/hand/joints")
     rate = f"arm {arm_hz:g} Hz + hand {hand_hz:g} Hz"
-    budget = {"reference": 10.0, "reference_is": "the monitor's CPU budget"} if name == "device rates" else {"reference": None, "reference_is": ""}
+    budget = (
+        {"reference": 10.0, "reference_is": "the monitor's CPU budget"}
+        if name == "device rates"
+        else {"reference": None, "reference_is": ""}
+    )
     return [
         {"measure": f"{name}: monitor CPU ({rate})", "value": 100.0 * busy, "unit": "% core", **budget},
-        {"measure": f"{name}: monitor CPU with no traffic", "value": 100.0 * idle, "unit": "% core", "reference": None, "reference_is": ""},
+        {"measure": f"{name}: monitor CPU with no traffic", "value": 100.0 * idle, "unit": "% core",
+         "reference": None, "reference_is": ""},
         {"measure": f"{name}: arm states recorded / published", "value": float(arm_rows), "unit": "rows",
          "reference": float(published["arm_state"]), "reference_is": "published"},
         {"measure": f"{name}: hand states recorded / published", "value": float(hand_rows), "unit": "rows",
          "reference": float(published["hand_state"]), "reference_is": "published"},
-        {"measure": f"{name}: recording growth while moving", "value": (path.stat().st_size - size_before) / 1e3 / seconds,
+        {"measure": f"{name}: recording growth while moving",
+         "value": (path.stat().st_size - size_before) / 1e3 / seconds,
          "unit": "kB/s", "reference": None, "reference_is": "arm and hand moving all the time, 100 ms batches"},
     ]  # fmt: skip
 

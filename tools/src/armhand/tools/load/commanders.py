@@ -14,8 +14,8 @@ import asyncio
 import random
 import time
 import tomllib
-from importlib.resources import files
 from dataclasses import dataclass
+from importlib.resources import files
 
 from armhand.runtime import Node
 from armhand.runtime.zenoh_config import build_config
@@ -80,7 +80,10 @@ class RequestMix:
             return op, k.coord_cmd, {"op": "status"}, REQUEST_TIMEOUT_S
         if op == "hand move (now)":
             f = rng.random()  # a shape between open and power: inside every joint's range
-            q = [[a + f * (b - a) for a, b in zip(ra, rb)] for ra, rb in zip(self._open, self._power)]
+            q = [
+                [a + f * (b - a) for a, b in zip(ra, rb, strict=True)]
+                for ra, rb in zip(self._open, self._power, strict=True)
+            ]
             return op, k.hand_cmd, {"op": "move", "q": q, "ms": HAND_MOVE_MS, "mode": "now"}, REQUEST_TIMEOUT_S
         if op == "hand get_state":
             return op, k.hand_cmd, {"op": "get_state"}, REQUEST_TIMEOUT_S
@@ -93,7 +96,9 @@ class RequestMix:
 async def run_commander(prefix: str, endpoint: str, seed: int, until: float) -> list[Timed]:
     """One client: requests of the mix until the monotonic time `until`, each awaited."""
     keys = KeySpace(prefix)
-    node = await Node.open(build_config(connect=[endpoint], multicast_scouting=False, mode="client"), keys, f"commander-{seed}")
+    node = await Node.open(
+        build_config(connect=[endpoint], multicast_scouting=False, mode="client"), keys, f"commander-{seed}"
+    )
     mix = RequestMix(keys, seed)
     done: list[Timed] = []
     try:

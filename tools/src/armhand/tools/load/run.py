@@ -54,14 +54,18 @@ async def _read_report(subscriber: asyncio.subprocess.Process) -> dict:
     out, err = await subscriber.communicate()
     lines = out.decode().strip().splitlines()
     if subscriber.returncode != 0 or not lines:
-        raise RuntimeError(f"a load subscriber failed ({subscriber.returncode}): {err.decode(errors='replace')[-2000:]}")
+        raise RuntimeError(
+            f"a load subscriber failed ({subscriber.returncode}): {err.decode(errors='replace')[-2000:]}"
+        )
     return json.loads(lines[-1])
 
 
 async def _prepare_arm(cell: Cell, timeout: float = 60.0) -> None:
     """Both devices on the line, the arm enabled and at the pose the mix moves around."""
     async with asyncio.timeout(timeout):
-        while not ((await cell.arm.state(timeout)).get("connected") and (await cell.hand.state(timeout)).get("connected")):
+        while not (
+            (await cell.arm.state(timeout)).get("connected") and (await cell.hand.state(timeout)).get("connected")
+        ):
             await asyncio.sleep(0.1)
         await cell.arm.cntl(True)
         await cell.arm.servo(True)
@@ -82,7 +86,11 @@ async def _load(duration_s: float, subscribers: int, commanders: int, prefix: st
         processes = list(await asyncio.gather(*(_spawn_subscriber(prefix, endpoint) for _ in range(subscribers))))
         await cell_up
         cell_up_s = time.monotonic() - began
-        setup = Cell(await open_node(prefix=prefix, connect=[endpoint], multicast_scouting=False, mode="client", name="load-setup"))
+        setup = Cell(
+            await open_node(
+                prefix=prefix, connect=[endpoint], multicast_scouting=False, mode="client", name="load-setup"
+            )
+        )
         await _prepare_arm(setup)
         async with asyncio.timeout(READY_TIMEOUT_S):
             await asyncio.gather(*(_wait_ready(p) for p in processes))
@@ -111,8 +119,9 @@ async def _load(duration_s: float, subscribers: int, commanders: int, prefix: st
             setup.close()
         await supervisor.stop()
     torn_down_s = time.monotonic() - began - bring_up_s - load_s
-    return build_report(prefix=prefix, duration_s=load_s, bring_up_s=bring_up_s, cell_up_s=cell_up_s, torn_down_s=torn_down_s, commanders=commanders,
-                        subscriber_reports=reports, timed=[t for client in timed for t in client],
+    return build_report(prefix=prefix, duration_s=load_s, bring_up_s=bring_up_s, cell_up_s=cell_up_s,
+                        torn_down_s=torn_down_s, commanders=commanders, subscriber_reports=reports,
+                        timed=[t for client in timed for t in client],
                         memory=sampler.summary(), crashed=crashed)  # fmt: skip
 
 

@@ -55,7 +55,10 @@ class StreamCounter:
         self.undecodable = 0
 
     def report(self) -> dict:
-        return {"keys": {key: tally.summary() for key, tally in sorted(self.tallies.items())}, "undecodable": self.undecodable}
+        return {
+            "keys": {key: tally.summary() for key, tally in sorted(self.tallies.items())},
+            "undecodable": self.undecodable,
+        }
 
 
 async def _open_when_router_is_up(config, keys: KeySpace, timeout: float) -> Node:

@@ -50,13 +50,18 @@ def _on_off(text: str) -> bool:
 
 
 def _add_mode(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--mode", choices=("now", "wait"),
-                        help="now: stop the running move first; wait: start once it has ended (default: busy if moving)")
+    parser.add_argument(
+        "--mode",
+        choices=("now", "wait"),
+        help="now: stop the running move first; wait: start once it has ended (default: busy if moving)",
+    )
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--json", action="store_true", help="print the reply as JSON")
-    parser.add_argument("--timeout", type=float, help="seconds to wait for the reply (default 10; more for --mode wait)")
+    parser.add_argument(
+        "--timeout", type=float, help="seconds to wait for the reply (default 10; more for --mode wait)"
+    )
     sub = parser.add_subparsers(dest="op", required=True, metavar="OP")
     for name, what in (("cntl", "operation right (CNTLON / CNTLOFF)"), ("servo", "servo power (SRVON / SRVOFF)")):
         p = sub.add_parser(name, help=what)
@@ -73,12 +78,16 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     p.add_argument("q", nargs="*", help="6 joint angles in degrees")
     p.add_argument("--current", action="store_true", help="the current joints (J<n> = J_CURR)")
     for name in ("tool", "base"):
-        p = sub.add_parser(name, help=f"{name.upper()} frame: a variable, 6 or 16 numbers; zeros or P_N{name.upper()} reset")
+        p = sub.add_parser(
+            name, help=f"{name.upper()} frame: a variable, 6 or 16 numbers; zeros or P_N{name.upper()} reset"
+        )
         p.add_argument("target", nargs="+")
     for name, what in (("mov", "joint-interpolated move to a pose"), ("mvs", "straight-line move to a pose")):
         p = sub.add_parser(name, help=what)
         p.add_argument("target", nargs="+", help="a variable (P1, P1*P3, P_CURR), 6 numbers or 16 (4x4)")
-        p.add_argument("--flag", type=int, choices=range(8), metavar="FL1", help="posture flag 0..7 (vector/4x4 targets)")
+        p.add_argument(
+            "--flag", type=int, choices=range(8), metavar="FL1", help="posture flag 0..7 (vector/4x4 targets)"
+        )
         _add_mode(p)
     p = sub.add_parser("mvj", help="joint move: 6 joint angles or a J variable")
     p.add_argument("target", nargs="+")
@@ -211,7 +220,9 @@ def print_reply(op: str, reply: dict[str, Any]) -> None:
               f"control {'on' if body['control'] else 'off'}")
     elif op == "wait_stop":
         took = body.get("duration_s")
-        print("stopped" + ("" if took is None else f" (the move took about {took:.2f} s)") + f"; q = {fmt(body.get('q'))}")
+        print(
+            "stopped" + ("" if took is None else f" (the move took about {took:.2f} s)") + f"; q = {fmt(body.get('q'))}"
+        )
     else:
         print("ok" + "".join(f"  {k} = {fmt(v)}" for k, v in body.items()))
 

@@ -27,7 +27,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     move = sub.add_parser("move", help="MOVEHAND: a 4x5 joint matrix (20 numbers or a JSON/TOML file)")
     move.add_argument("q", nargs="+", help="20 numbers row by row (nan = leave), or a file with q")
     move.add_argument("--ms", type=int, help="duration in ms (default: the server's, 1000)")
-    move.add_argument("--clamp", action="store_true", help="move out-of-range joints to their range end instead of refusing")
+    move.add_argument(
+        "--clamp", action="store_true", help="move out-of-range joints to their range end instead of refusing"
+    )
     move.add_argument("--mode", choices=("now", "wait"), help="now: pre-empt a running move; wait: queue after it")
     pulses = sub.add_parser("pulses", help="raw pulse widths by channel: CH=US ...")
     pulses.add_argument("pw", nargs="+", metavar="CH=US")

@@ -65,7 +65,8 @@ def load_matrix_argument(values: list[str], key: str, shape: tuple[int, ...]) ->
     except ValueError as error:
         raise SystemExit(f"expected {int(np.prod(shape))} numbers or a file: {error}") from None
     if len(flat) != int(np.prod(shape)):
-        raise SystemExit(f"expected {int(np.prod(shape))} numbers (a {'x'.join(map(str, shape))} matrix, row by row), got {len(flat)}")
+        layout = "x".join(map(str, shape))
+        raise SystemExit(f"expected {int(np.prod(shape))} numbers (a {layout} matrix, row by row), got {len(flat)}")
     return np.array(flat).reshape(shape).tolist()
 
 
@@ -123,25 +124,24 @@ def show(query: str, reply: dict) -> None:
 
 def _local(method: str, body: dict) -> dict:
     # armhand-kinematics is not a dependency of the client: a host without it asks the service.
+    # The library answers the same queries the service serves (it is what the service runs).
     try:
-        from armhand.kinematics.service import KinematicsService
+        from armhand.kinematics.errors import OutOfRangeError, UnreachableError
+        from armhand.kinematics.queries import QUERIES, KinematicsQueries
     except ImportError as error:
         print(f"armhand kin --local needs armhand-kinematics: pip install armhand-kinematics "
               f"(or leave out --local to ask the kinematics service) ({error})", file=sys.stderr)
         raise SystemExit(2) from None
-    from armhand.runtime import Refused
-    from armhand.schemas import decode, encode, kin
+    import msgspec
 
-    kinds = {"arm_fk": kin.ArmFkRequest, "arm_ik": kin.ArmIkRequest, "arm_duration": kin.ArmDurationRequest,
-             "hand_fk": kin.HandFkRequest, "hand_ik": kin.HandIkRequest}  # fmt: skip
-    service = KinematicsService()
+    from armhand.schemas import decode, encode
+
+    kinds = dict(QUERIES.values())  # method name -> request struct
     request = decode(encode({k: v for k, v in body.items() if v is not None}), kinds[method])
     try:
-        import msgspec
-
-        return msgspec.to_builtins(getattr(service, method)(request))
-    except Refused as error:
-        print(f"refused ({error.code}): {error.message}", file=sys.stderr)
+        return msgspec.to_builtins(getattr(KinematicsQueries(), method)(request))
+    except (OutOfRangeError, UnreachableError) as error:
+        print(f"refused ({error.code}): {error}", file=sys.stderr)
         raise SystemExit(1) from None
 
 

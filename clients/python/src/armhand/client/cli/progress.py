@@ -18,10 +18,12 @@ class ProgressLine:
         step = state.get("step") or 0
         done = state.get("state") == "done"
         fraction = 1.0 if done else max(0.0, (step - 1) / steps)
-        filled = int(round(fraction * self.width))
+        filled = round(fraction * self.width)
         bar = "#" * filled + "-" * (self.width - filled)
         remaining = state.get("remaining_s")
-        tail = f"{state.get('elapsed_s', 0.0):6.1f} s" + (f", ~{remaining:.1f} s left" if remaining and not done else "")
+        tail = f"{state.get('elapsed_s', 0.0):6.1f} s" + (
+            f", ~{remaining:.1f} s left" if remaining and not done else ""
+        )
         line = f"[{bar}] step {step}/{steps} {state.get('state')} {tail}"
         if self.tty:
             self.stream.write("\r" + line.ljust(78))

@@ -54,7 +54,7 @@ COMMANDS: tuple[Command, ...] = (
     Command(("sim", "vision"), "armhand.coordinator.vision_sim_command", "simulated camera publishing detected objects", "armhand-coordinator"),
     Command(("serve", "arm"), "armhand.arm.serve_command", "arm device server (CR1 over RS-232)", "armhand-arm"),
     Command(("serve", "hand"), "armhand.hand.serve_command", "hand device server (SSC-32 over serial)", "armhand-hand"),
-    Command(("serve", "kin"), "armhand.kinematics.serve_command", "kinematics service (FK/IK queries)", "armhand-kinematics"),
+    Command(("serve", "kin"), "armhand.kinservice.serve_command", "kinematics service (FK/IK queries)", "armhand-kinservice"),
     Command(("serve", "coord"), "armhand.coordinator.serve_command", "coordinator (synchronised arm+hand sequences)", "armhand-coordinator"),
     Command(("arm",), "armhand.client.cli.arm_command", "one-shot arm commands (MOV, MVS, SPD, GETPOSITION, ...)", "armhand-client"),
     Command(("hand",), "armhand.client.cli.hand_command", "one-shot hand commands (MOVEHAND, limits, ...)", "armhand-client"),

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import asyncio
+import contextlib
 import math
 import sys
 from typing import Any
@@ -21,7 +22,9 @@ within --timeout). With --watch it prints every state message as it arrives."""
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--watch", action="store_true", help="keep printing states as they arrive")
-    parser.add_argument("--timeout", type=float, default=3.0, help="seconds to wait for each state (default %(default)s)")
+    parser.add_argument(
+        "--timeout", type=float, default=3.0, help="seconds to wait for each state (default %(default)s)"
+    )
     parser.add_argument("devices", nargs="*", metavar="DEVICE", help="arm, hand and/or coord (default: all three)")
 
 
@@ -58,12 +61,14 @@ async def _run(args: argparse.Namespace) -> int:
         print("alive: " + (", ".join(k.rsplit("/", 1)[-1] for k in alive) or "nothing"))
         if args.watch:
             await asyncio.Event().wait()
-        try:
+        with contextlib.suppress(TimeoutError):
             await asyncio.wait_for(arrived.wait(), args.timeout)
-        except TimeoutError:
-            pass
         for device in wanted:
-            print(format_state(device, latest[device]) if device in latest else f"{device}: no state within {args.timeout} s")
+            print(
+                format_state(device, latest[device])
+                if device in latest
+                else f"{device}: no state within {args.timeout} s"
+            )
         return 0 if all(d in latest for d in wanted) else 1
     finally:
         node.close()

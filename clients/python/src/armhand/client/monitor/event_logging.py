@@ -55,7 +55,12 @@ class EventLogger:
             reason = f": {state.reason}" if state.reason else ""
             level = "WARN" if state.state == "aborted" else "INFO"
             self._lines[paths.log_path("coord")].append(
-                (state.t, f"{state.state}{name} step {state.step}/{state.steps} ({state.elapsed_s:.1f} s{remaining}){reason}", level))
+                (
+                    state.t,
+                    f"{state.state}{name} step {state.step}/{state.steps} ({state.elapsed_s:.1f} s{remaining}){reason}",
+                    level,
+                )
+            )
         t = np.array([s.t for s in states], dtype=np.float64)
         steps = np.array([[s.step, s.steps] for s in states], dtype=np.float64)
         self.rec.send_columns(paths.COORD_STEP, indexes=[rr.TimeColumn(paths.TIME, timestamp=t)],

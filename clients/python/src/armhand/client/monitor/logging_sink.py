@@ -18,7 +18,12 @@ import rerun as rr
 import rerun.urdf
 
 from armhand.client.monitor import entity_paths as paths
-from armhand.client.monitor.spatial import METRES_PER_MM, quaternion_multiply, rotation_to_quaternion, z_rotation_quaternion
+from armhand.client.monitor.spatial import (
+    METRES_PER_MM,
+    quaternion_multiply,
+    rotation_to_quaternion,
+    z_rotation_quaternion,
+)
 from armhand.client.monitor.urdf import to_urdf
 from armhand.client.monitor.urdf_model import CellModel, Joint
 from armhand.kinematics import xyzabc_to_matrix
@@ -99,7 +104,11 @@ class CellLogger:
         self.arm_joints = JointSet(model.actuated("arm"))
         self.hand_joints = JointSet(model.actuated("hand"))
         # The hand's 16 actuated joints as (row, column) of the 4x5 joint matrix.
-        self._hand_cells = tuple(zip(*(j.drive.index for j in self.hand_joints.joints), strict=True)) if self.hand_joints.joints else ((), ())
+        self._hand_cells = (
+            tuple(zip(*(j.drive.index for j in self.hand_joints.joints), strict=True))
+            if self.hand_joints.joints
+            else ((), ())
+        )
         self.hand_series = [f"{j.child.split('_')[0]} q{j.drive.index[0] + 1}" for j in self.hand_joints.joints]
         self._trail: deque[np.ndarray] = deque(maxlen=trail_points)
         self._trail_pending = False
@@ -120,15 +129,30 @@ class CellLogger:
         with tempfile.TemporaryDirectory(prefix="armhand-urdf-") as folder:
             urdf_path = Path(folder) / f"{self.model.name}.urdf"
             urdf_path.write_text(to_urdf(self.model))
-            rerun.urdf.UrdfTree.from_file_path(urdf_path, entity_path_prefix=paths.CELL.lstrip("/")).log_urdf_to_recording(rec)
+            rerun.urdf.UrdfTree.from_file_path(
+                urdf_path, entity_path_prefix=paths.CELL.lstrip("/")
+            ).log_urdf_to_recording(rec)
         # Where the robot stands until the first ArmState says (its BASE): the world origin.
-        rec.log(paths.TF_DEFAULTS, rr.Transform3D(parent_frame=paths.WORLD_FRAME, child_frame=self.model.root), static=True)
-        rec.log(paths.WORLD_AXES, rr.CoordinateFrame(paths.WORLD_FRAME), rr.TransformAxes3D(0.25, show_frame=True), static=True)
+        rec.log(
+            paths.TF_DEFAULTS, rr.Transform3D(parent_frame=paths.WORLD_FRAME, child_frame=self.model.root), static=True
+        )
+        rec.log(
+            paths.WORLD_AXES,
+            rr.CoordinateFrame(paths.WORLD_FRAME),
+            rr.TransformAxes3D(0.25, show_frame=True),
+            static=True,
+        )
         if paths.PALM_FRAME in self.model.links:
-            rec.log(paths.PALM_AXES, rr.CoordinateFrame(paths.PALM_FRAME), rr.TransformAxes3D(0.06, show_frame=True), static=True)
+            rec.log(
+                paths.PALM_AXES,
+                rr.CoordinateFrame(paths.PALM_FRAME),
+                rr.TransformAxes3D(0.06, show_frame=True),
+                static=True,
+            )
         rec.log(paths.TOOL_PATH, rr.CoordinateFrame(paths.WORLD_FRAME), static=True)
-        for path, names in ((paths.ARM_JOINTS, ARM_SERIES), (paths.ARM_SPEED, SPEED_SERIES), (paths.ARM_OVERRIDE, OVERRIDE_SERIES),
-                            (paths.ARM_STATUS, ARM_STATUS_SERIES), (paths.HAND_JOINTS, self.hand_series or None),
+        for path, names in ((paths.ARM_JOINTS, ARM_SERIES), (paths.ARM_SPEED, SPEED_SERIES),
+                            (paths.ARM_OVERRIDE, OVERRIDE_SERIES), (paths.ARM_STATUS, ARM_STATUS_SERIES),
+                            (paths.HAND_JOINTS, self.hand_series or None),
                             (paths.HAND_STATUS, HAND_STATUS_SERIES)):  # fmt: skip
             if names:
                 rec.log(path, rr.SeriesLines(names=list(names)), static=True)
@@ -146,14 +170,18 @@ class CellLogger:
         send(paths.ARM_JOINTS, indexes=index, columns=rr.Scalars.columns(scalars=q).partition([6] * n))
         speeds = np.column_stack([[s.spd for s in states], self._tool_speeds(states, t, pose)])
         send(paths.ARM_SPEED, indexes=index, columns=rr.Scalars.columns(scalars=speeds).partition([2] * n))
-        overrides = np.array([[s.ovrd, s.jovrd, *(list(s.accel) + [np.nan, np.nan])[:2]] for s in states], dtype=np.float64)
+        overrides = np.array(
+            [[s.ovrd, s.jovrd, *(list(s.accel) + [np.nan, np.nan])[:2]] for s in states], dtype=np.float64
+        )
         send(paths.ARM_OVERRIDE, indexes=index, columns=rr.Scalars.columns(scalars=overrides).partition([4] * n))
         status = np.array([[s.connected, s.control, s.servo, s.moving] for s in states], dtype=np.float64)
         send(paths.ARM_STATUS, indexes=index, columns=rr.Scalars.columns(scalars=status).partition([4] * n))
         self._log_arm_transforms(states, t, seq, q, pose)
         self._note_standing_alarms(states)
 
-    def _log_arm_transforms(self, states: list[ArmState], t: np.ndarray, seq: np.ndarray, q: np.ndarray, pose: np.ndarray) -> None:
+    def _log_arm_transforms(
+        self, states: list[ArmState], t: np.ndarray, seq: np.ndarray, q: np.ndarray, pose: np.ndarray
+    ) -> None:
         """One send for the batch: world -> base_link (the BASE) and joint1..joint6, each when
         it moved, and world -> tool (ArmState.pose) at every state."""
         joints = self.arm_joints
@@ -193,7 +221,10 @@ class CellLogger:
         if path in self._announced:
             return
         self._announced.add(path)
-        columns = [*rr.CoordinateFrame.columns(frame=[frame]), *rr.TransformAxes3D.columns(axis_length=[length_m], show_frame=[True])]
+        columns = [
+            *rr.CoordinateFrame.columns(frame=[frame]),
+            *rr.TransformAxes3D.columns(axis_length=[length_m], show_frame=[True]),
+        ]
         self.rec.send_columns(path, indexes=[rr.TimeColumn(paths.TIME, timestamp=[t])], columns=columns)
 
     def _extend_trail(self, t: np.ndarray, positions: np.ndarray) -> None:
@@ -233,7 +264,9 @@ class CellLogger:
                 continue
             self._arm_runs.add(state.run)
             if state.alarm is not None:
-                self.note("error", f"alarm {state.alarm.no} standing: {state.alarm.message or '(no text)'}", state.t, "arm")
+                self.note(
+                    "error", f"alarm {state.alarm.no} standing: {state.alarm.message or '(no text)'}", state.t, "arm"
+                )
 
     # -- hand -------------------------------------------------------------------------------
 
@@ -243,7 +276,9 @@ class CellLogger:
         seq = np.array([s.seq for s in states], dtype=np.int64)
         index = _indexes(t, paths.HAND_SEQ, seq)
         status = np.array([[s.connected, s.moving] for s in states], dtype=np.float64)
-        self.rec.send_columns(paths.HAND_STATUS, indexes=index, columns=rr.Scalars.columns(scalars=status).partition([2] * n))
+        self.rec.send_columns(
+            paths.HAND_STATUS, indexes=index, columns=rr.Scalars.columns(scalars=status).partition([2] * n)
+        )
         joints = self.hand_joints
         if not joints.joints:
             return
@@ -261,7 +296,8 @@ class CellLogger:
             paths.TF_HAND,
             indexes=_indexes(t[state_of], paths.HAND_SEQ, seq[state_of]),
             columns=rr.Transform3D.columns(
-                translation=joints.translations[joint_of], quaternion=joints.quaternions(joint_of, angles[state_of, joint_of]),
+                translation=joints.translations[joint_of],
+                quaternion=joints.quaternions(joint_of, angles[state_of, joint_of]),
                 parent_frame=parents[joint_of].tolist(), child_frame=children[joint_of].tolist(),
             ),
         )  # fmt: skip

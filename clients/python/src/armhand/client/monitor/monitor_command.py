@@ -63,7 +63,10 @@ def run(args: argparse.Namespace) -> int:
             return 1
         finally:
             rec.disconnect()
-        print(f"logged {pipeline.stats.total_messages} messages; missing by seq: {pipeline.stats.total_missing}", file=sys.stderr)
+        print(
+            f"logged {pipeline.stats.total_messages} messages; missing by seq: {pipeline.stats.total_missing}",
+            file=sys.stderr,
+        )
     finally:
         sinks.close()
     return 0

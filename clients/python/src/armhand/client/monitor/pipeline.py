@@ -127,7 +127,9 @@ class LoggingPipeline:
         self.logged_states += len(arm_states) + len(hand_states)
         if self.inbox.backlog > BACKLOG_WARNING and "backlog" not in self._warned:
             self._warned.add("backlog")
-            self.events.note("warning", f"the logging is {self.inbox.backlog} messages behind (nothing is dropped)", time.time())
+            self.events.note(
+                "warning", f"the logging is {self.inbox.backlog} messages behind (nothing is dropped)", time.time()
+            )
         self.events.flush()
 
     def _decode(self, sample: Sample) -> Any | None:
@@ -147,13 +149,19 @@ class LoggingPipeline:
             stats.undecodable += 1
             if sample.key not in self._warned:
                 self._warned.add(sample.key)
-                self.events.note("warning", f"{sample.key}: cannot read a message ({reason}); such messages are counted and skipped",
-                                 sample.received)
+                self.events.note(
+                    "warning",
+                    f"{sample.key}: cannot read a message ({reason}); such messages are counted and skipped",
+                    sample.received,
+                )
             return None
         missing = stats.observe_seq(message.run, message.seq)
         if missing:
-            self.events.note("warning", f"{sample.key}: {missing} message(s) missing before seq {message.seq} (run {message.run})",
-                             message.t)
+            self.events.note(
+                "warning",
+                f"{sample.key}: {missing} message(s) missing before seq {message.seq} (run {message.run})",
+                message.t,
+            )
         return message
 
     def _event(self, sample: Sample, event: Event) -> None:

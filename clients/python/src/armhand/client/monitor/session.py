@@ -53,11 +53,17 @@ def add_monitoring_arguments(parser: argparse.ArgumentParser, *, batch_ms: float
     batches (what arrived shows within `batch_ms`); a file wants large ones (each batch is
     a chunk per entity in the file, with its own overhead)."""
     group = parser.add_argument_group("what is logged")
-    group.add_argument("--duration", type=float, metavar="S", help="stop after S seconds (default: until Ctrl-C / SIGTERM)")
+    group.add_argument(
+        "--duration", type=float, metavar="S", help="stop after S seconds (default: until Ctrl-C / SIGTERM)"
+    )
     group.add_argument("--camera", type=camera_flag, action="append", default=[], metavar="NAME=X,Y,Z,A,B,C",
                        help="a camera's pose in the world (mm, deg), to draw its objects in the world (repeatable)")
-    group.add_argument("--arm-description", type=Path, metavar="FILE", help="arm description TOML (default: packaged rv2a.toml)")
-    group.add_argument("--hand-description", type=Path, metavar="FILE", help="hand description TOML (default: packaged talos.toml)")
+    group.add_argument(
+        "--arm-description", type=Path, metavar="FILE", help="arm description TOML (default: packaged rv2a.toml)"
+    )
+    group.add_argument(
+        "--hand-description", type=Path, metavar="FILE", help="hand description TOML (default: packaged talos.toml)"
+    )
     group.add_argument("--batch-ms", type=float, default=batch_ms, metavar="MS",
                        help=f"log what arrived every MS milliseconds, as one batch per entity (default {batch_ms:g})")
     group.add_argument("--trail", type=int, default=600, metavar="N", help="points in the tool's trail (default 600)")
@@ -133,7 +139,9 @@ async def monitor_cell(rec: rr.RecordingStream, args: argparse.Namespace, settin
         try:
             await asyncio.to_thread(rec.flush, timeout_sec=FLUSH_TIMEOUT_S)
         except RuntimeError as error:  # a viewer that is gone or too slow must not hold up the exit
-            _log.warning("a viewer did not take everything within %.0f s (%s); files are complete", FLUSH_TIMEOUT_S, error)
+            _log.warning(
+                "a viewer did not take everything within %.0f s (%s); files are complete", FLUSH_TIMEOUT_S, error
+            )
         for signum in handled:
             loop.remove_signal_handler(signum)
     return pipeline

@@ -29,13 +29,29 @@ def add_sink_arguments(parser: argparse.ArgumentParser) -> None:
     group.add_argument("--spawn", action="store_true",
                        help="start the native Rerun viewer on this machine (the default when a display exists)")
     group.add_argument("--serve-web", action="store_true", help="host the web viewer (and its gRPC proxy) for browsers")
-    group.add_argument("--bind", default="127.0.0.1", metavar="IP",
-                       help="address the web viewer listens on (default 127.0.0.1: this machine only; 0.0.0.0 for the lab)")
-    group.add_argument("--web-port", type=int, default=DEFAULT_WEB_PORT, metavar="PORT", help=f"web viewer HTTP port (default {DEFAULT_WEB_PORT})")
-    group.add_argument("--grpc-port", type=int, default=DEFAULT_GRPC_PORT, metavar="PORT",
-                       help=f"gRPC port of the spawned viewer or of the web viewer's proxy (default {DEFAULT_GRPC_PORT})")
+    group.add_argument(
+        "--bind",
+        default="127.0.0.1",
+        metavar="IP",
+        help="address the web viewer listens on (default 127.0.0.1: this machine only; 0.0.0.0 for the lab)",
+    )
+    group.add_argument(
+        "--web-port",
+        type=int,
+        default=DEFAULT_WEB_PORT,
+        metavar="PORT",
+        help=f"web viewer HTTP port (default {DEFAULT_WEB_PORT})",
+    )
+    group.add_argument(
+        "--grpc-port",
+        type=int,
+        default=DEFAULT_GRPC_PORT,
+        metavar="PORT",
+        help=f"gRPC port of the spawned viewer or of the web viewer's proxy (default {DEFAULT_GRPC_PORT})",
+    )
     group.add_argument("--viewer", action="append", default=[], metavar="URL",
-                       help="stream to a running viewer, e.g. rerun+http://192.168.1.20:9876/proxy or 192.168.1.20:9876 "
+                       help="stream to a running viewer, e.g. rerun+http://192.168.1.20:9876/proxy or "
+                            "192.168.1.20:9876 "
                             "(what rerun calls --connect; armhand's --connect is the Zenoh endpoint)")  # fmt: skip
     group.add_argument("--save", type=Path, metavar="FILE.rrd", help="write the recording to this file")
 
@@ -86,12 +102,20 @@ def open_sinks(rec: rr.RecordingStream, args: argparse.Namespace) -> Sinks:
     if spawn and not args.spawn and not has_display():
         raise SinkError("no display here for the native viewer: use --save FILE.rrd, --serve-web, or --viewer URL")
     if spawn:
-        rr.spawn(port=args.grpc_port, connect=False, hide_welcome_screen=True, executable_path=str(rerun_binary()), recording=rec)
+        rr.spawn(
+            port=args.grpc_port,
+            connect=False,
+            hide_welcome_screen=True,
+            executable_path=str(rerun_binary()),
+            recording=rec,
+        )
         chosen.append(rr.GrpcSink(f"rerun+http://127.0.0.1:{args.grpc_port}/proxy"))
         sinks.described.append(f"native viewer (gRPC port {args.grpc_port})")
     if args.serve_web:
         if spawn and args.grpc_port == DEFAULT_GRPC_PORT:
-            raise SinkError("--spawn and --serve-web both want gRPC port 9876; drop one, or give --grpc-port for the web proxy")
+            raise SinkError(
+                "--spawn and --serve-web both want gRPC port 9876; drop one, or give --grpc-port for the web proxy"
+            )
         sinks.web_server, url = _start_web_viewer(args.bind, args.web_port, args.grpc_port)
         connect_host = "127.0.0.1" if args.bind in ("0.0.0.0", "::") else args.bind
         chosen.append(rr.GrpcSink(f"rerun+http://{_host(connect_host)}:{args.grpc_port}/proxy"))
@@ -121,10 +145,19 @@ def _host(ip: str) -> str:
 
 def _start_web_viewer(bind: str, web_port: int, grpc_port: int) -> tuple[subprocess.Popen, str]:
     """Start `rerun --serve-web`; returns the process and the URL to open in a browser."""
-    command = [str(rerun_binary()), "--serve-web", "--bind", bind, "--port", str(grpc_port), "--web-viewer-port", str(web_port)]
+    command = [
+        str(rerun_binary()),
+        "--serve-web",
+        "--bind",
+        bind,
+        "--port",
+        str(grpc_port),
+        "--web-viewer-port",
+        str(web_port),
+    ]
     # Its log goes to a file, not a pipe: nobody reads a pipe while the monitor runs, and a
     # full pipe would block the viewer.
-    log = tempfile.TemporaryFile()
+    log = tempfile.TemporaryFile()  # noqa: SIM115 - the viewer writes to it after this returns
     process = subprocess.Popen(command, stdin=subprocess.DEVNULL, stdout=log, stderr=log,
                                env={**os.environ, "RERUN_APP_ONLY": "true"})  # fmt: skip
     unspecified = bind in ("0.0.0.0", "::")
@@ -136,7 +169,9 @@ def _start_web_viewer(bind: str, web_port: int, grpc_port: int) -> tuple[subproc
         if process.poll() is not None:
             log.seek(0)
             lines = log.read().decode(errors="replace").strip().splitlines()
-            raise SinkError(f"the web viewer did not start: {lines[-1] if lines else f'exit status {process.returncode}'}")
+            raise SinkError(
+                f"the web viewer did not start: {lines[-1] if lines else f'exit status {process.returncode}'}"
+            )
         if _port_open(probe_host, grpc_port) and _port_open(probe_host, web_port):
             proxy = quote(f"rerun+http://{public_host}:{grpc_port}/proxy", safe="")
             return process, f"http://{public_host}:{web_port}?url={proxy}"

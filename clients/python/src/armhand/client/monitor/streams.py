@@ -74,7 +74,10 @@ class StreamStats:
         if not rows:
             return "no messages"
         width = max(len("key"), *(len(r["key"]) for r in rows))
-        head = f"{'key':<{width}}  {'messages':>8}  {'runs':>4}  {'gaps':>4}  {'missing':>7}  {'reordered':>9}  {'bad':>4}  {'dropped':>7}"
+        head = (
+            f"{'key':<{width}}  {'messages':>8}  {'runs':>4}  {'gaps':>4}  {'missing':>7}  {'reordered':>9}  "
+            f"{'bad':>4}  {'dropped':>7}"
+        )
         lines = [head]
         for r in rows:
             lines.append(f"{r['key']:<{width}}  {r['messages']:>8}  {r['runs']:>4}  {r['gaps']:>4}  {r['missing']:>7}  "

@@ -24,8 +24,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     only = parser.add_mutually_exclusive_group()
     only.add_argument("--arm-only", action="store_true", help="the arm alone (ends at tool0)")
     only.add_argument("--hand-only", action="store_true", help="the hand alone (root: palm)")
-    parser.add_argument("--arm-description", type=Path, metavar="FILE", help="arm description TOML (default: packaged rv2a.toml)")
-    parser.add_argument("--hand-description", type=Path, metavar="FILE", help="hand description TOML (default: packaged talos.toml)")
+    parser.add_argument(
+        "--arm-description", type=Path, metavar="FILE", help="arm description TOML (default: packaged rv2a.toml)"
+    )
+    parser.add_argument(
+        "--hand-description", type=Path, metavar="FILE", help="hand description TOML (default: packaged talos.toml)"
+    )
 
 
 def run(args: argparse.Namespace) -> int:

@@ -42,7 +42,11 @@ _FINGER_RADIUS_PER_L1 = 0.17
 ARM_MATERIAL = "rv2a_ivory"
 JOINT_MATERIAL = "rv2a_joint"
 HAND_MATERIAL = "talos_grey"
-MATERIALS = {ARM_MATERIAL: (0.92, 0.91, 0.86, 1.0), JOINT_MATERIAL: (0.95, 0.55, 0.15, 1.0), HAND_MATERIAL: (0.35, 0.36, 0.40, 1.0)}
+MATERIALS = {
+    ARM_MATERIAL: (0.92, 0.91, 0.86, 1.0),
+    JOINT_MATERIAL: (0.95, 0.55, 0.15, 1.0),
+    HAND_MATERIAL: (0.35, 0.36, 0.40, 1.0),
+}
 
 
 @dataclass(frozen=True)
@@ -154,7 +158,9 @@ def _add_arm(desc: ArmDescription, links: list[str], joints: list[Joint], visual
     joints.append(Joint("flange_tool0", "flange", "tool0", np.eye(4)))
 
 
-def _add_hand(desc: HandDescription, links: list[str], joints: list[Joint], visuals: list[Visual], *, on_arm: bool) -> None:
+def _add_hand(
+    desc: HandDescription, links: list[str], joints: list[Joint], visuals: list[Visual], *, on_arm: bool
+) -> None:
     links.append("palm")
     L1 = float(desc.links[:, 0].max())
     radius = _FINGER_RADIUS_PER_L1 * L1

@@ -44,10 +44,17 @@ class VisionLogger:
         if camera not in self._drawn:
             self._drawn.add(camera)
             T = np.eye(4) if extrinsics is None else extrinsics
-            self.rec.log(f"{paths.CAMERAS_3D}/{camera}",
-                         rr.Transform3D(translation=T[:3, 3] * METRES_PER_MM, quaternion=rotation_to_quaternion(T[:3, :3]),
-                                        parent_frame=paths.WORLD_FRAME, child_frame=paths.camera_frame(camera)),
-                         rr.TransformAxes3D(0.08, show_frame=True), static=True)
+            self.rec.log(
+                f"{paths.CAMERAS_3D}/{camera}",
+                rr.Transform3D(
+                    translation=T[:3, 3] * METRES_PER_MM,
+                    quaternion=rotation_to_quaternion(T[:3, :3]),
+                    parent_frame=paths.WORLD_FRAME,
+                    child_frame=paths.camera_frame(camera),
+                ),
+                rr.TransformAxes3D(0.08, show_frame=True),
+                static=True,
+            )
             self.rec.log(f"{paths.VISION_3D}/{camera}", rr.CoordinateFrame(paths.WORLD_FRAME), static=True)
         return np.eye(4) if extrinsics is None else extrinsics
 

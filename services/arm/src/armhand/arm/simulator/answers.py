@@ -39,7 +39,7 @@ def _trailer(flag1: int | None, flag2: int | None, override: float, tool_speed: 
 
 def format_pposf(pose: Sequence[float], flag1: int, override: float, tool_speed: float) -> str:
     """`X;535.21;Y;-0.03;...;C;0.00;;7,0;50;0.00;00000000`."""
-    axes = ";".join(f"{label};{_two_decimals(v)}" for label, v in zip("XYZABC", pose))
+    axes = ";".join(f"{label};{_two_decimals(v)}" for label, v in zip("XYZABC", pose, strict=True))
     return axes + ";" + _trailer(flag1, 0, override, tool_speed)
 
 

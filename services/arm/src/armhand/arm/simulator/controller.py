@@ -20,6 +20,7 @@ from collections import deque
 from dataclasses import dataclass, replace
 
 import numpy as np
+
 from armhand.arm.simulator import alarms
 from armhand.arm.simulator.alarms import Alarm, Refusal
 from armhand.arm.simulator.answers import (

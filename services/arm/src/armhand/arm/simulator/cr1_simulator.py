@@ -20,12 +20,12 @@ import logging
 import os
 from typing import Self
 
+from armhand.arm.simulator import alarms
 from armhand.arm.simulator.controller import (
     INITIAL_Q,
     ControllerSnapshot,
     CR1Controller,
 )
-from armhand.arm.simulator import alarms
 from armhand.kinematics import RV2A, warmup
 from armhand.runtime.line_faults import LINE_FAULTS, FaultSwitches
 from armhand.runtime.pty_link import PtyLink
@@ -157,7 +157,7 @@ class CR1Simulator(FaultSwitches):
         line = raw.decode("latin-1")  # any byte maps to a char; non-ASCII is then "unknown"
         try:
             answer = self.controller.handle(line, self.now())
-        except Exception:  # noqa: BLE001 - a simulator bug must not leave the driver waiting for an answer
+        except Exception:  # a simulator bug must not leave the driver waiting for an answer
             _log.exception("cr1 simulator failed on %r", line)
             answer = "QeR6010"
         _log.debug("cr1 <- %r -> %r", line, answer)

@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+
 from armhand.arm.simulator.motion_planning import PlannedMotion
 
 __all__ = ["RunningMotion"]

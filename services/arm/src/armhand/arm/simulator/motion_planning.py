@@ -11,6 +11,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+
 from armhand.arm.simulator.alarms import (
     ARC_UNDEFINED,
     PATH_OUT_OF_RANGE,

@@ -11,6 +11,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
+
 from armhand.arm.simulator.alarms import ILLEGAL_COMMAND, UNDEFINED_VARIABLE, Refusal
 from armhand.arm.simulator.melfa_syntax import Expression, Literal, Name, Product
 from armhand.kinematics import matrix_to_xyzabc, xyzabc_to_matrix

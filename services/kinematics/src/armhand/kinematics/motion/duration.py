@@ -57,7 +57,9 @@ def plan(
     if op == "mov":
         best = robot.ik_best(target, q0, flag=flag, tool=tool, base=base)
         if best is None:
-            raise UnreachableError("no joint solution reaches the mov target" + ("" if flag is None else f" with FL1 {flag}"))
+            raise UnreachableError(
+                "no joint solution reaches the mov target" + ("" if flag is None else f" with FL1 {flag}")
+            )
         return plan_mov(q0, best[0], params, robot)
     T0, _ = robot.fk(q0, tool=tool, base=base)
     if op == "mvs":

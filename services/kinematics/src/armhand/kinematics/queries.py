@@ -1,11 +1,15 @@
-"""The kinematics service: the queryables `P/kin/arm/fk`, `arm/ik`, `arm/duration`, `hand/fk`,
-`hand/ik` and `system/fk` over Zenoh.
+"""The answers to the wire contract's kinematics queries (`armhand.schemas.kin`), as plain
+functions of a request struct: arm fk, ik, duration; hand fk, ik; system fk.
 
-Stateless: every query carries what it needs (joints, targets, TOOL/BASE). Items may be
-batched (one item or a list); a batch is answered in one reply. Single-item refusals:
-`out_of_range` (joints outside their limits), `unreachable` (a single IK target no
-posture reaches), `bad_request` (shapes, types, NaN: from the schema decoder). A batch IK
-is never refused for unreachable items: their rows are NaN, as in `RV2A.ik`."""
+Stateless: every request carries what it needs (joints, targets, TOOL/BASE). Items may be
+batched (one item or a list); a batch is answered in one reply. Single-item refusals raise
+`OutOfRangeError` (joints outside their limits) or `UnreachableError` (a single IK target no
+posture reaches); each carries the contract's refusal code as ``code``. A batch IK is never
+refused for unreachable items: their rows are NaN, as in `RV2A.ik`.
+
+Kept here, not in the kinematics service, so that `armhand kin --local` computes the same
+answers on a machine with the library alone; the service (armhand-kinservice) serves these
+over Zenoh and turns the two errors into refusals."""
 
 from __future__ import annotations
 
@@ -14,41 +18,42 @@ from typing import Any
 
 import numpy as np
 
-from armhand.kinematics.arm import RV2A, default_rv2a
-from armhand.kinematics.arm_hand import ArmHand
-from armhand.kinematics.errors import OutOfRangeError, UnreachableError
-from armhand.kinematics.hand import Talos
-from armhand.kinematics.motion import MotionParams, duration
-from armhand.kinematics.transforms import matrix_to_xyzabc
-from armhand.runtime import Node, Refused
 from armhand.schemas import kin
 
-FL1_NAMES = ("LBF", "LBN", "LAF", "LAN", "RBF", "RBN", "RAF", "RAN")
+from . import FL1_NAMES
+from .arm import RV2A, default_rv2a
+from .arm_hand import ArmHand
+from .errors import OutOfRangeError, UnreachableError
+from .hand import Talos
+from .motion import MotionParams, duration
+from .transforms import matrix_to_xyzabc
+
+# Query name (the key under P/kin/) -> (method of KinematicsQueries, request struct).
+QUERIES: dict[str, tuple[str, Any]] = {
+    "arm/fk": ("arm_fk", kin.ArmFkRequest),
+    "arm/ik": ("arm_ik", kin.ArmIkRequest),
+    "arm/duration": ("arm_duration", kin.ArmDurationRequest),
+    "hand/fk": ("hand_fk", kin.HandFkRequest),
+    "hand/ik": ("hand_ik", kin.HandIkRequest),
+    "system/fk": ("system_fk", kin.SystemFkRequest),
+}
 
 
 def _array(value: Any) -> np.ndarray | None:
     return None if value is None else np.asarray(value, dtype=np.float64)
 
 
-class KinematicsService:
+class KinematicsQueries:
+    """One arm and one hand description; a method per query (request struct -> reply struct)."""
+
     def __init__(self, arm: RV2A | None = None, hand: Talos | None = None) -> None:
         self.arm = arm or default_rv2a()
         self.hand = hand or Talos()
         self.chain = ArmHand(self.arm, self.hand)
 
-    def declare(self, node: Node) -> None:
-        keys = node.keys
-        routes: dict[str, tuple[Callable, Any]] = {
-            "arm/fk": (self.arm_fk, kin.ArmFkRequest),
-            "arm/ik": (self.arm_ik, kin.ArmIkRequest),
-            "arm/duration": (self.arm_duration, kin.ArmDurationRequest),
-            "hand/fk": (self.hand_fk, kin.HandFkRequest),
-            "hand/ik": (self.hand_ik, kin.HandIkRequest),
-            "system/fk": (self.system_fk, kin.SystemFkRequest),
-        }
-        # Pure functions of the request: answered on Zenoh's thread, no event-loop hop.
-        for query, (handler, kind) in routes.items():
-            node.serve_pure(keys.kin(query), handler, kind)
+    def handlers(self) -> dict[str, tuple[Callable[[Any], Any], Any]]:
+        """Query name -> (bound method, request struct), for whoever serves them."""
+        return {name: (getattr(self, method), kind) for name, (method, kind) in QUERIES.items()}
 
     # -- arm ----------------------------------------------------------------------------
 
@@ -57,7 +62,7 @@ class KinematicsService:
         bad = np.flatnonzero(~np.asarray(self.arm.within_limits(items), dtype=bool).reshape(-1))
         if bad.size:
             where = f"q[{bad[0]}]: " if q.ndim == 2 else ""
-            raise Refused("out_of_range", where + "; ".join(self.arm.limit_violations(items[bad[0]])))
+            raise OutOfRangeError(where + "; ".join(self.arm.limit_violations(items[bad[0]])))
 
     def arm_fk(self, request: kin.ArmFkRequest) -> kin.ArmFkReply:
         q = np.asarray(request.q, dtype=np.float64)
@@ -70,7 +75,9 @@ class KinematicsService:
         target = np.asarray(request.target, dtype=np.float64)
         q = self.arm.ik(target, tool=_array(request.tool), base=_array(request.base))
         if q.ndim == 2 and np.isnan(q).all():
-            raise Refused("unreachable", "no posture (FL1 0..7) reaches the target within the joint limits, with this TOOL and BASE")
+            raise UnreachableError(
+                "no posture (FL1 0..7) reaches the target within the joint limits, with this TOOL and BASE"
+            )
         return kin.ArmIkReply(q=q.tolist())
 
     def arm_duration(self, request: kin.ArmDurationRequest) -> kin.ArmDurationReply:
@@ -85,9 +92,7 @@ class KinematicsService:
                                _array(request.tool), _array(request.base), request.flag)
         except UnreachableError as error:
             posture = f" (posture {FL1_NAMES[request.flag]})" if request.flag is not None else ""
-            raise Refused("unreachable", f"{error}{posture}") from None
-        except OutOfRangeError as error:
-            raise Refused("out_of_range", str(error)) from None
+            raise UnreachableError(f"{error}{posture}") from None
         return kin.ArmDurationReply(seconds=float(seconds))
 
     # -- hand -----------------------------------------------------------------------------
@@ -95,7 +100,7 @@ class KinematicsService:
     def _check_hand_joints(self, J: np.ndarray, name: str = "q") -> None:
         problems = self.hand.limit_violations(J)
         if problems:
-            raise Refused("out_of_range", f"{name}: " + "; ".join(problems))
+            raise OutOfRangeError(f"{name}: " + "; ".join(problems))
 
     def hand_fk(self, request: kin.HandFkRequest) -> kin.HandFkReply:
         J = np.asarray(request.q, dtype=np.float64)
@@ -114,4 +119,3 @@ class KinematicsService:
         self._check_hand_joints(J, "hand_q")
         base = _array(request.base)
         return kin.SystemFkReply(palm=self.chain.palm(q, base).tolist(), tips=self.chain.tips(q, J, base).tolist())
-

@@ -6,7 +6,7 @@ import argparse
 import asyncio
 
 from armhand.kinematics import RV2A, Talos, warmup
-from armhand.kinematics.service import KinematicsService
+from armhand.kinservice.service import KinematicsService
 from armhand.runtime import Node, run_service
 from armhand.runtime.zenoh_config import settings_from_args
 
@@ -27,7 +27,9 @@ def run(args: argparse.Namespace) -> int:
     settings = settings_from_args(args, "kin")
     arm_file = args.arm or settings.get("arm")
     hand_file = args.hand or settings.get("hand")
-    service = KinematicsService(RV2A.from_file(arm_file) if arm_file else None, Talos.from_file(hand_file) if hand_file else None)
+    service = KinematicsService(
+        RV2A.from_file(arm_file) if arm_file else None, Talos.from_file(hand_file) if hand_file else None
+    )
     warmup()  # compile or load the kernels before the first query, not during it
 
     async def main(node: Node, stop: asyncio.Event) -> None:
