@@ -9,9 +9,8 @@ import pytest
 
 from armhand.runtime import Refused
 from armhand.tools.bench.coord import POSES, measure_sync
-from armhand.tools.sim_harness import SimulatedCellHarness
+from tests.fixtures.whole_cell import SimulatedCellHarness, slow_sequence
 from tests.fixtures.whole_cell import ready as _ready
-from tests.fixtures.whole_cell import slow_sequence
 from tests.fixtures.whole_cell import wait_moving as _wait_moving
 
 pytestmark = [pytest.mark.cell, pytest.mark.timeout(120)]

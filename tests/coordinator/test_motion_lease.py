@@ -14,7 +14,7 @@ from armhand.client.cell import Cell
 from armhand.client.connection import open_node
 from armhand.client.lease import lease
 from armhand.runtime import Refused
-from armhand.tools.sim_harness import SimulatedCellHarness
+from tests.fixtures.whole_cell import SimulatedCellHarness
 
 pytestmark = [pytest.mark.cell, pytest.mark.timeout(90)]
 

@@ -8,9 +8,9 @@ import asyncio
 
 import pytest
 
-from armhand.tools.sim_harness import SimulatedCellHarness
 from tests.faults.fault_probe import DETECTION_BUDGET_S
 from tests.fixtures import whole_cell as steps
+from tests.fixtures.whole_cell import SimulatedCellHarness
 
 pytestmark = pytest.mark.cell
 

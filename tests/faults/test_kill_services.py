@@ -11,8 +11,8 @@ import signal
 import pytest
 
 from armhand.runtime import NoService, Refused
-from armhand.tools.sim_harness import SimulatedCellHarness
 from tests.fixtures import whole_cell as steps
+from tests.fixtures.whole_cell import SimulatedCellHarness
 
 pytestmark = pytest.mark.cell
 

@@ -18,8 +18,10 @@ from armhand.schemas import KeySpace
 from tests.fixtures import arm_cell as arm_cell_module
 from tests.fixtures.zenoh_helpers import free_port
 from tests.hostile.hostile_payloads import UNIONS, pack, payloads
-from tests.hostile.hostile_settings import hostile
+from tests.hostile.hostile_settings import TIMEOUT_S, hostile
 from tests.hostile.hostile_zenoh import ask, check_one_reply, served
+
+pytestmark = pytest.mark.timeout(TIMEOUT_S)
 
 ARM_KEYS = KeySpace(arm_cell_module.PREFIX)
 ARM_KIND, ARM_OPS, ARM_VALID = UNIONS["arm"]

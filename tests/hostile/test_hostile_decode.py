@@ -25,7 +25,9 @@ from hypothesis import strategies as st
 
 from armhand.schemas import DEFAULT_MAX_PAYLOAD, BadRequest, decode
 from tests.hostile.hostile_payloads import KIN_KINDS, KIN_VALID, UNIONS, pack, payloads
-from tests.hostile.hostile_settings import bounded, hostile, note
+from tests.hostile.hostile_settings import TIMEOUT_S, bounded, hostile, note
+
+pytestmark = pytest.mark.timeout(TIMEOUT_S)
 
 LIMIT_S = 5.0  # a hang or a quadratic blow-up, not a speed claim (those live in `armhand bench`)
 

@@ -10,6 +10,7 @@ tests/hostile`` scales every property to at least 10,000 inputs (see hostile_set
 
 from __future__ import annotations
 
+import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
@@ -40,7 +41,9 @@ from armhand.arm.simulator.melfa_syntax import (
 )
 from armhand.hand import protocol as ssc
 from armhand.hand.simulator_parser import Ssc32LineReader, parse_line
-from tests.hostile.hostile_settings import bounded, hostile
+from tests.hostile.hostile_settings import TIMEOUT_S, bounded, hostile
+
+pytestmark = pytest.mark.timeout(TIMEOUT_S)
 
 LIMIT_S = 5.0  # a hang or a quadratic blow-up, not a speed claim (those live in `armhand bench`)
 

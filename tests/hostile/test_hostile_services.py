@@ -22,17 +22,20 @@ import time
 
 import pytest
 import zenoh
-from hand_cell_loader import hand_cell, hand_cell_prefix
 from hypothesis import given
 from hypothesis import strategies as st
 
 from armhand.kinservice.service import KinematicsService
 from armhand.runtime import Node
 from armhand.schemas import KeySpace
+from tests.fixtures.hand_cell import PREFIX as hand_cell_prefix
+from tests.fixtures.hand_cell import hand_cell
 from tests.fixtures.zenoh_helpers import connect_config, free_port, listen_config
 from tests.hostile.hostile_payloads import KIN_KINDS, KIN_VALID, UNIONS, pack, payloads
-from tests.hostile.hostile_settings import hostile
+from tests.hostile.hostile_settings import TIMEOUT_S, hostile
 from tests.hostile.hostile_zenoh import LoopThread, ask, check_one_reply, served
+
+pytestmark = pytest.mark.timeout(TIMEOUT_S)
 
 PREFIX = "armhand-hostile"
 KEYS = KeySpace(PREFIX)

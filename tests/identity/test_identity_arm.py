@@ -1,4 +1,4 @@
-"""The arm server's identity keys against the CR1 simulator over a pty (tests/arm/arm_cell.py),
+"""The arm server's identity keys against the CR1 simulator over a pty (tests/fixtures/arm_cell.py),
 with clients on loopback claiming identities by the keys they send on (no router ACL here).
 
 The simulator's received lines show that no refusal put a byte on the serial line."""

@@ -1,5 +1,5 @@
 """The hand server's identity keys against the SSC-32 simulator over a pty
-(tests/hand/hand_cell.py): the lease under an identity, require_identity, and that no
+(tests/fixtures/hand_cell.py): the lease under an identity, require_identity, and that no
 refusal put a servo move on the serial line."""
 
 from __future__ import annotations

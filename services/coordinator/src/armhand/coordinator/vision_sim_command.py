@@ -36,4 +36,4 @@ def run(args: argparse.Namespace) -> int:
                                  rate_hz=args.rate, moving_mm=args.moving)
         await camera.run(stop)
 
-    return run_service(args, f"vision-{args.camera}", main)
+    return run_service(args, f"vision-{args.camera}", main, serves=False)  # it only publishes

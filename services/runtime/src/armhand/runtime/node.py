@@ -56,6 +56,8 @@ class Node:
         self._declared: list[Any] = []
         self._in_flight: set[asyncio.Task[None]] = set()
         self._closed = False
+        # The liveliness token waiting for the first queryable (declare_alive_once_serving).
+        self._alive_pending: str | None = None
         # Benchmarks time the server's own share of a request with this: called on the loop
         # with the monotonic times a query reached this process and its reply went to Zenoh.
         self.answer_clock: Callable[[float, float], None] | None = None
@@ -77,6 +79,26 @@ class Node:
         token = self.session.liveliness().declare_token(self.keys.alive(service or self.name))
         self._declared.append(token)
         return token
+
+    def declare_alive_once_serving(self, service: str | None = None) -> None:
+        """Declare P/alive/<service> once this node serves: on the loop turn after its first
+        queryable is declared (at once if one already is), so every queryable a service
+        declares in one go is there before the token. A client that sees a service alive then
+        finds it answering."""
+        name = service or self.name
+        if any(isinstance(declared, zenoh.Queryable) for declared in self._declared):
+            self.declare_alive(name)
+        else:
+            self._alive_pending = name
+
+    def _now_serving(self) -> None:
+        if self._alive_pending is not None:
+            self._loop.call_soon(self._declare_pending_alive)
+
+    def _declare_pending_alive(self) -> None:
+        if self._alive_pending is not None and not self._closed:
+            name, self._alive_pending = self._alive_pending, None
+            self.declare_alive(name)
 
     def declare_token(self, key: str) -> zenoh.LivelinessToken:
         token = self.session.liveliness().declare_token(key)
@@ -236,6 +258,7 @@ class Node:
     def _declare_queryable(self, key: str, on_query: Callable[[zenoh.Query], None]) -> zenoh.Queryable[Any]:
         queryable = self.session.declare_queryable(key, zenoh.handlers.Callback(on_query), complete=True)
         self._declared.append(queryable)
+        self._now_serving()
         return queryable
 
     def _start_answer(self, query: zenoh.Query, payload: bytes | None, handler: Handler, kind: Any,

@@ -1,4 +1,4 @@
-"""Run a service process: open the Zenoh node, hold the liveliness token, run the
+"""Run a service process: open the Zenoh node, hold the liveliness token (once it serves), run the
 service's main coroutine, and on SIGINT/SIGTERM undeclare everything, close the session
 and exit 0 without hanging."""
 
@@ -17,13 +17,17 @@ from armhand.runtime.zenoh_config import config_from_args, keys_from_args
 ServiceMain = Callable[[Node, asyncio.Event], Coroutine[Any, Any, None]]
 
 
-def run_service(args: argparse.Namespace, name: str, main: ServiceMain, *, alive: bool = True) -> int:
-    """Blocking entry point for `armhand serve ...` and friends. Returns the exit code."""
+def run_service(args: argparse.Namespace, name: str, main: ServiceMain, *, alive: bool = True,
+                serves: bool = True) -> int:
+    """Blocking entry point for `armhand serve ...` and friends. Returns the exit code.
+
+    The liveliness token P/alive/<name> is declared once the service's queryables are (a
+    service that `serves` nothing, such as a camera, declares it at start)."""
     logs.configure(getattr(args, "log_level", "info"))
-    return asyncio.run(_run(args, name, main, alive))
+    return asyncio.run(_run(args, name, main, alive, serves))
 
 
-async def _run(args: argparse.Namespace, name: str, main: ServiceMain, alive: bool) -> int:
+async def _run(args: argparse.Namespace, name: str, main: ServiceMain, alive: bool, serves: bool) -> int:
     stop = asyncio.Event()
     loop = asyncio.get_running_loop()
     for signum in (signal.SIGINT, signal.SIGTERM):
@@ -32,7 +36,9 @@ async def _run(args: argparse.Namespace, name: str, main: ServiceMain, alive: bo
     node.log.info("started", prefix=node.keys.prefix, run=node.run_id)
     code = 0
     try:
-        if alive:
+        if alive and serves:
+            node.declare_alive_once_serving(name)
+        elif alive:
             node.declare_alive(name)
         body = asyncio.create_task(main(node, stop))
         waiter = asyncio.create_task(stop.wait())
