@@ -22,6 +22,10 @@ LeaseClient = Annotated[
     Meta(min_length=1, max_length=64, pattern=r"^[A-Za-z0-9_.-]+$",
          description="extension: who sends the move; while a motion lease is held only its holder's moves are taken"),
 ]
+# A move in mode "wait" is taken once the running move has ended; the server refuses it
+# `timeout` after this long, and a client waits this much longer for that answer.
+WAIT_MODE_LIMIT_S = 300.0
+WAIT_MODE_REPLY_MARGIN_S = 10.0
 StartAt = Annotated[
     float,
     Meta(gt=0, description="extension: UNIX time (s) at which the move must start on the device; the server "

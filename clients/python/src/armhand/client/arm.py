@@ -20,16 +20,17 @@ from typing import Any
 
 from armhand.client.connection import Connection
 from armhand.client.device import DeviceClient
+from armhand.schemas.arm import ARM_COMMANDS, WAIT_MODE_LIMIT_S, WAIT_MODE_REPLY_MARGIN_S, ArmCommand
 
 Target = Any
-# A move in mode 'wait' is answered once the running move has ended and it was accepted;
-# the server gives up after 300 s, so the request waits a little longer than that.
-_WAIT_MODE_TIMEOUT_S = 310.0
+# A move in mode 'wait' is answered once the running move has ended and it was accepted, or
+# refused when the server gives up: the request waits a little longer than the server does.
+_WAIT_MODE_TIMEOUT_S = WAIT_MODE_LIMIT_S + WAIT_MODE_REPLY_MARGIN_S
 
 
 class ArmClient(DeviceClient):
     def __init__(self, connection: Connection) -> None:
-        super().__init__(connection, "arm")
+        super().__init__(connection, "arm", ArmCommand, ARM_COMMANDS)
 
     async def _move(self, op: str, mode: str | None, **fields: Any) -> dict[str, Any]:
         timeout = _WAIT_MODE_TIMEOUT_S if mode == "wait" else None

@@ -11,10 +11,10 @@ from __future__ import annotations
 
 from typing import Any
 
-from armhand.runtime import Node
+from armhand.runtime import Node, Refused
 from armhand.runtime.identity import resolve
 from armhand.runtime.zenoh_config import build_config
-from armhand.schemas import DEFAULT_PREFIX, KeySpace, decode_plain, encode
+from armhand.schemas import DEFAULT_PREFIX, BadRequest, KeySpace, decode, decode_plain, encode
 
 
 def plain(value: Any) -> Any:
@@ -43,9 +43,19 @@ class Connection:
         # it as `client`, which is how the servers tell the holder's moves from others'.
         self.lease_client: str | None = None
 
-    async def call(self, key: str, body: dict[str, Any], timeout: float | None = None) -> dict[str, Any]:
+    async def call(self, key: str, body: dict[str, Any], timeout: float | None = None, *, kind: Any = None,
+                   ops: tuple[str, ...] = ()) -> dict[str, Any]:
+        """Send `body` (None values left out) and return the decoded ok reply. With `kind` (a
+        command type of armhand.schemas) the request first passes the decoder the server
+        uses: a field error is refused `bad_request` here, and nothing is sent."""
         cleaned = {k: plain(v) for k, v in body.items() if v is not None}
-        reply = await self.node.request(key, encode(cleaned), timeout=timeout or self.timeout)
+        payload = encode(cleaned)
+        if kind is not None:
+            try:
+                decode(payload, kind, ops=ops)
+            except BadRequest as error:
+                raise Refused("bad_request", f"{error} (refused before sending: nothing reached {key})") from None
+        reply = await self.node.request(key, payload, timeout=timeout or self.timeout)
         return decode_plain(reply)
 
 

@@ -8,9 +8,11 @@ from collections.abc import Callable
 from typing import Any
 
 from armhand.client.connection import Connection
-from armhand.schemas import decode_plain
+from armhand.schemas import decode_plain, ops_of
+from armhand.schemas.coord import COORD_COMMANDS, CoordCommand
 
 FINISHED = ("done", "aborted")
+_OPS = ops_of(*COORD_COMMANDS)
 
 
 class CoordClient:
@@ -25,13 +27,14 @@ class CoordClient:
             import msgspec
 
             sequence = msgspec.to_builtins(sequence)
-        return await self._c.call(self._keys.coord_cmd, {"op": "run", "sequence": sequence, "name": name}, timeout=30.0)
+        return await self._c.call(self._keys.coord_cmd, {"op": "run", "sequence": sequence, "name": name}, timeout=30.0,
+                                  kind=CoordCommand, ops=_OPS)
 
     async def stop(self) -> dict[str, Any]:
-        return await self._c.call(self._keys.coord_cmd, {"op": "stop"})
+        return await self._c.call(self._keys.coord_cmd, {"op": "stop"}, kind=CoordCommand, ops=_OPS)
 
     async def status(self) -> dict[str, Any]:
-        return (await self._c.call(self._keys.coord_cmd, {"op": "status"}))["state"]
+        return (await self._c.call(self._keys.coord_cmd, {"op": "status"}, kind=CoordCommand, ops=_OPS))["state"]
 
     async def follow(self, sequence_name: str, on_state: Callable[[dict[str, Any]], None] | None = None,
                      timeout: float = 3600.0) -> dict[str, Any]:

@@ -9,12 +9,14 @@ from collections.abc import Callable
 from typing import Any
 
 from armhand.client.connection import Connection
-from armhand.schemas import decode_plain
+from armhand.schemas import decode_plain, ops_of
 
 
 class DeviceClient:
-    def __init__(self, connection: Connection, device: str) -> None:
+    def __init__(self, connection: Connection, device: str, command_kind: Any, commands: tuple[type, ...]) -> None:
         self._c = connection
+        # The contract's command union: a request is checked against it before it is sent.
+        self._kind, self._ops = command_kind, ops_of(*commands)
         keys = connection.keys
         identity = connection.identity
         self._cmd_key = keys.cmd_as(device, identity) if identity else getattr(keys, f"{device}_cmd")
@@ -24,8 +26,9 @@ class DeviceClient:
         self._fresh: asyncio.Event | None = None
 
     async def command(self, op: str, timeout: float | None = None, **fields: Any) -> dict[str, Any]:
-        """Send {"op": op, **fields}; return the ok reply or raise Refused."""
-        return await self._c.call(self._cmd_key, {"op": op, **fields}, timeout=timeout)
+        """Send {"op": op, **fields}; return the ok reply or raise Refused. A request the
+        contract refuses (a wrong type, a missing field) is refused here, before it is sent."""
+        return await self._c.call(self._cmd_key, {"op": op, **fields}, timeout=timeout, kind=self._kind, ops=self._ops)
 
     async def state(self, timeout: float = 2.0) -> dict[str, Any]:
         """The latest published state. The first call subscribes and waits for one

@@ -7,11 +7,12 @@ from typing import Any
 
 from armhand.client.connection import Connection
 from armhand.client.device import DeviceClient
+from armhand.schemas.hand import HAND_COMMANDS, HandCommand
 
 
 class HandClient(DeviceClient):
     def __init__(self, connection: Connection) -> None:
-        super().__init__(connection, "hand")
+        super().__init__(connection, "hand", HandCommand, HAND_COMMANDS)
 
     async def move(self, q: Any, ms: int | None = None, clamp: bool = False, mode: str | None = None) -> dict[str, Any]:
         """MOVEHAND: one group move of every joint given; refused out_of_range unless clamp."""

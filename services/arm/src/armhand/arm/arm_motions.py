@@ -35,11 +35,11 @@ from armhand.kinematics import RV2A, matrix_to_xyzabc
 from armhand.runtime import Refused
 from armhand.runtime.sync_start import check_start_at
 from armhand.schemas import arm as msg
+from armhand.schemas.arm import WAIT_MODE_LIMIT_S
 
 __all__ = ["WAIT_MODE_LIMIT_S", "ArmMotions"]
 
 # The longest a move in mode 'wait' waits for the running one; clients wait a little longer.
-WAIT_MODE_LIMIT_S = 300.0
 # A STOP decelerates in the ACCEL ramp time (at most 4 s at ACCEL 1); then a poll cycle sees it.
 _STOP_MARGIN_S = 2.0
 

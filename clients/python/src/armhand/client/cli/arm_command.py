@@ -8,6 +8,7 @@ import sys
 from typing import Any
 
 from armhand.client.cli.cli_support import fmt, print_matrix, run_with_cell
+from armhand.schemas.arm import WAIT_MODE_LIMIT_S, WAIT_MODE_REPLY_MARGIN_S
 
 HELP = "one-shot arm commands (MOV, MVS, SPD, GETPOSITION, ...)"
 DESCRIPTION = """One-shot commands to the arm server (`armhand serve arm`), as the toolbox's.
@@ -259,7 +260,7 @@ def run(args: argparse.Namespace) -> int:
         else:
             timeout = args.timeout
             if timeout is None and fields.get("mode") == "wait":
-                timeout = 310.0  # answered once the running move has ended
+                timeout = WAIT_MODE_LIMIT_S + WAIT_MODE_REPLY_MARGIN_S  # answered once the running move has ended
             if timeout is None and op == "wait_stop":
                 timeout = fields["timeout_s"] + 5.0
             reply = await arm.command(op, timeout=timeout, **fields)
