@@ -64,5 +64,5 @@ async def cr1_line(**simulator_options) -> AsyncIterator[Cr1Line]:
 def numbers(answer: str, labels: tuple[str, ...]) -> list[float]:
     """Values after each label in a PPOSF/JPOSF answer."""
     fields = answer[3:].split(";;")[0].split(";")
-    values = dict(zip(fields[::2], fields[1::2]))
+    values = dict(zip(fields[::2], fields[1::2], strict=False))
     return [float(values[label]) for label in labels]

@@ -38,7 +38,9 @@ async def test_alarm_is_reported_and_reset(tmp_path, zenoh_endpoint):
         # server's check passes, the controller raises an alarm.
         cell.sim.controller.variables.positions["P5"] = PoseValue((0.0, 0.0, 2000.0, 0.0, 0.0, 0.0))
         error = await refused(arm.mov("P5"))
-        assert error.code == "device_error" and "4220" in error.message and "out of the operating range" in error.message
+        assert (
+            error.code == "device_error" and "4220" in error.message and "out of the operating range" in error.message
+        )
         alarm_event = await cell.wait_event("alarm")
         assert alarm_event["data"]["no"] == 4220
         state = await arm.state()

@@ -43,7 +43,9 @@ async def test_server_refusals_send_no_byte(tmp_path, zenoh_endpoint):
         assert error.code == "unreachable" and "RAF (FL1=6)" in error.message and "mov" in error.message
         error = await refused(arm.mvs([-300.0, 300.0, 420.0, 180.0, 5.0, 180.0]))  # the line passes the column
         assert error.code == "unreachable" and "path leaves the workspace" in error.message
-        error = await refused(arm.mvc([450, 0, 400, 180, 0, 180], [460, 0, 400, 180, 0, 180], [470, 0, 400, 180, 0, 180]))
+        error = await refused(
+            arm.mvc([450, 0, 400, 180, 0, 180], [460, 0, 400, 180, 0, 180], [470, 0, 400, 180, 0, 180])
+        )
         assert error.code == "bad_request" and "collinear" in error.message  # no circle through them
 
         error = await refused(arm.mov("P7"))  # names

@@ -6,8 +6,6 @@ every answer the simulator sends being parsed) is evidence that both follow the 
 
 from __future__ import annotations
 
-import asyncio
-
 import numpy as np
 import pytest
 
@@ -100,7 +98,9 @@ async def test_every_encoded_command_is_accepted_and_every_answer_parses():
     T, flag = default_rv2a().fk(np.array(joints.q))
     assert position.pose == pytest.approx(matrix_to_xyzabc(T), abs=0.1) and position.flag1 == flag
     assert answers[QueryAlarm()].result == AlarmReport(None, None)
-    assert answers[QueryErrorMessage(5640)].result == ErrorMessage(5640, "Cannot execute during RUN (the robot is moving)")
+    assert answers[QueryErrorMessage(5640)].result == ErrorMessage(
+        5640, "Cannot execute during RUN (the robot is moving)"
+    )
     assert not snapshot.control and not snapshot.servo
 
 

@@ -69,7 +69,9 @@ def test_prints_its_path_serves_and_exits_cleanly(tmp_path, signum):
 def test_refuses_to_replace_a_regular_file(tmp_path):
     occupied = tmp_path / "occupied"
     occupied.write_text("keep me")
-    result = subprocess.run([*ENTRY_POINT, "--link", str(occupied)], capture_output=True, text=True, timeout=30, check=False)
+    result = subprocess.run(
+        [*ENTRY_POINT, "--link", str(occupied)], capture_output=True, text=True, timeout=30, check=False
+    )
     assert result.returncode == 1
     assert "not a symlink" in result.stderr
     assert occupied.read_text() == "keep me"

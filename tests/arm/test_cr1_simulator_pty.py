@@ -134,7 +134,7 @@ async def test_stop_mid_move_brakes_short_of_the_target():
 async def test_answers_are_paced_at_800_characters_per_second():
     async with cr1_line() as line:
         timed = [await line.timed(command) for command in ("1;9;JPOSF", "1;1;DSTATE", "1;9;PPOSF")]
-    for (answer, elapsed), command in zip(timed, ("1;9;JPOSF", "1;1;DSTATE", "1;9;PPOSF")):
+    for (answer, elapsed), command in zip(timed, ("1;9;JPOSF", "1;1;DSTATE", "1;9;PPOSF"), strict=True):
         characters = len(command) + 1 + len(answer) + 1  # both ways, with their CRs
         assert elapsed >= CR1_LINE.wire_time_s(characters) - 0.002, (answer, elapsed)
         assert elapsed < CR1_LINE.wire_time_s(characters) + 0.5

@@ -12,7 +12,8 @@ CLI = [sys.executable, "-m", "armhand.client.cli.main", "bench"]
 def test_help_lists_every_part_with_the_load_options():
     result = subprocess.run([*CLI, "--help"], capture_output=True, text=True, timeout=60)
     assert result.returncode == 0
-    for word in ("kin", "arm", "hand", "coord", "monitor", "load", "--duration", "--subscribers", "--commanders", "--json"):
+    for word in ("kin", "arm", "hand", "coord", "monitor", "load",
+                 "--duration", "--subscribers", "--commanders", "--json"):
         assert word in result.stdout
 
 

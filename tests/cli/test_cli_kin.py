@@ -70,5 +70,7 @@ def test_kin_fk_ik_and_refusal_through_the_service(kin_service):
 
 
 def test_kin_without_a_service_says_so():
-    result = armhand("kin", "fk", "0", "30", "100", "0", "45", "0", "--prefix", "nobody-here", "--no-multicast-scouting")
+    result = armhand(
+        "kin", "fk", "0", "30", "100", "0", "45", "0", "--prefix", "nobody-here", "--no-multicast-scouting"
+    )
     assert result.returncode == 3 and "no kin service" in result.stderr

@@ -55,7 +55,10 @@ async def test_whole_sequence_is_refused_before_any_move():
     async with SimulatedCellHarness(prefix="armhand-t-validate") as cell:
         await _ready(cell)
         moves_before = len(cell.arm_motions()), len(cell.hand_moves())
-        bad = {"name": "bad", "steps": [{"shape": "open"}, {"name": "nowhere", "arm": {"op": "mov", "target": [2000.0, 0, 0, 0, 0, 0]}}]}
+        bad = {
+            "name": "bad",
+            "steps": [{"shape": "open"}, {"name": "nowhere", "arm": {"op": "mov", "target": [2000.0, 0, 0, 0, 0, 0]}}],
+        }
         with pytest.raises(Refused) as error:
             await cell.client.coord.run(sequence=bad)
         assert error.value.code == "unreachable" and "step 2 (nowhere)" in error.value.message

@@ -70,7 +70,12 @@ def test_pick_and_place_plans_every_step_and_synchronises_the_grasp():
 def test_whole_sequence_refusals_name_the_step():
     tracker = VisionTracker(CELL)
     seen(tracker)
-    far = SequenceBuilder("far").step(pose="ready").step(name="too far", arm={"op": "mov", "target": [3000.0, 0, 400, 180, 0, 180]}).build()
+    far = (
+        SequenceBuilder("far")
+        .step(pose="ready")
+        .step(name="too far", arm={"op": "mov", "target": [3000.0, 0, 400, 180, 0, 180]})
+        .build()
+    )
     with pytest.raises(Refused) as error:
         Planner(CELL, tracker).plan(far, START, LO, HI)
     assert error.value.code == "unreachable" and "step 2 (too far)" in error.value.message
@@ -95,7 +100,9 @@ def test_whole_sequence_refusals_name_the_step():
 
 def test_sequences_from_toml_and_json_documents(tmp_path):
     toml = tmp_path / "wave.toml"
-    toml.write_text('name = "wave"\n[[steps]]\npose = "ready"\nshape = "open"\n[[steps]]\nshape = "pinch"\nsettle_ms = 100\n')
+    toml.write_text(
+        'name = "wave"\n[[steps]]\npose = "ready"\nshape = "open"\n[[steps]]\nshape = "pinch"\nsettle_ms = 100\n'
+    )
     sequence = load_sequence(toml)
     assert sequence.name == "wave" and [s.shape for s in sequence.steps] == ["open", "pinch"]
     bad = tmp_path / "bad.json"

@@ -23,8 +23,11 @@ async def test_example_vision_client_detections_reach_the_world_frame(zenoh_endp
 
     node = await Node.open(listen_config(zenoh_endpoint), KeySpace("armhand-test"), "coord")
     node.subscribe("armhand-test/vision/*/objects", tracker.on_objects)
-    process = subprocess.Popen([sys.executable, str(EXAMPLE), "--connect", zenoh_endpoint, "--prefix", "armhand-test"],
-                               stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    # Popen only starts the child (no wait): the loop keeps serving the node meanwhile.
+    process = subprocess.Popen(  # noqa: ASYNC220
+        [sys.executable, str(EXAMPLE), "--connect", zenoh_endpoint, "--prefix", "armhand-test"],
+        stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+    )
     try:
         async with asyncio.timeout(20):
             while "cam0" not in tracker.latest:

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import subprocess
 import sys
-from pathlib import Path
 
 import pytest
 
@@ -17,13 +16,21 @@ pytestmark = pytest.mark.cell
 def test_demo_picks_and_places_and_leaves_a_recording(tmp_path):
     save = tmp_path / "demo.rrd"
     env = {k: v for k, v in __import__("os").environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
-    result = subprocess.run([sys.executable, "-m", "armhand.client.cli.main", "demo", "--save", str(save), "--prefix", "armhand-t-demo"],
-                            capture_output=True, text=True, timeout=300, cwd=tmp_path, env=env)
+    result = subprocess.run(
+        [sys.executable, "-m", "armhand.client.cli.main", "demo", "--save", str(save), "--prefix", "armhand-t-demo"],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        cwd=tmp_path,
+        env=env,
+    )
     assert result.returncode == 0, result.stdout + result.stderr
     assert "'pick-and-place cube': done, 8 steps" in result.stdout
     assert f"open it with: uv run rerun {save}" in result.stdout
     recording = Recording(save)
     assert {paths.ARM_JOINTS, paths.HAND_JOINTS, paths.TOOL_PATH, paths.COORD_STEP} <= recording.entities
     assert len(recording.rows[paths.ARM_JOINTS]) > 20  # the arm moved through the whole sequence
-    logs = [text for entity in recording.entities if entity.startswith(paths.LOG) for text, _ in recording.text_log(entity)]
+    logs = [
+        text for entity in recording.entities if entity.startswith(paths.LOG) for text, _ in recording.text_log(entity)
+    ]
     assert any("done" in text for text in logs)

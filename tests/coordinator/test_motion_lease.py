@@ -31,8 +31,14 @@ async def _ready(cell: SimulatedCellHarness) -> None:
 async def _hand_poses(cell: SimulatedCellHarness) -> list[list[list[float | None]]]:
     limits = await cell.client.hand.limits()
     def at(f: float):
-        return [[None if math.isnan(lo) or math.isnan(hi) or lo == hi else lo + f * (hi - lo)
-                 for lo, hi in zip(los, his)] for los, his in zip(limits["lo"], limits["hi"])]
+        return [
+            [
+                None if math.isnan(lo) or math.isnan(hi) or lo == hi else lo + f * (hi - lo)
+                for lo, hi in zip(los, his, strict=False)
+            ]
+            for los, his in zip(limits["lo"], limits["hi"], strict=False)
+        ]
+
     return [at(0.2), at(0.8)]
 
 

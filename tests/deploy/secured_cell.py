@@ -13,6 +13,7 @@
 from __future__ import annotations
 
 import asyncio
+import contextlib
 import json
 import os
 import subprocess
@@ -66,10 +67,8 @@ class Simulators:
 
     def close(self) -> None:
         for simulator in (self.ssc32, self.cr1):
-            try:
+            with contextlib.suppress(Exception):  # teardown: the rest must still go
                 self.call(simulator.stop(), timeout=10)
-            except Exception:  # noqa: BLE001 - teardown: the rest must still go
-                pass
         self.loop.call_soon_threadsafe(self.loop.stop)
         self.thread.join(timeout=10)
 
@@ -94,7 +93,7 @@ class Observer:
         raw = sample.payload.to_bytes()
         try:
             value = decode_plain(raw)
-        except Exception:  # noqa: BLE001 - a forged or sentinel payload: keep the bytes
+        except Exception:  # a forged or sentinel payload: keep the bytes
             value = raw
         self._keep(("put", str(sample.key_expr), value))
 
@@ -150,7 +149,7 @@ def ask(session: zenoh.Session, key: str, op: str, timeout: float = 10.0, **fiel
         raw = sample.payload.to_bytes()
         try:
             body = decode_plain(raw)
-        except Exception:  # noqa: BLE001 - Zenoh's own errors (a timeout) and forged replies are text
+        except Exception:  # Zenoh's own errors (a timeout) and forged replies are text
             body = raw
         out.append(("ok" if reply.ok is not None else "err", body))
     return out
@@ -224,14 +223,14 @@ class SecuredCell:
                                    "\n".join(f"--- {n}\n{self.output(n)[-2000:]}" for n in self.processes))
             time.sleep(0.1)
         for device in ("arm", "hand"):
-            self.observer.latest(f"{P}/{device}/state", lambda s: s.get("connected"), timeout=max(1.0, deadline - time.monotonic()))
+            self.observer.latest(
+                f"{P}/{device}/state", lambda s: s.get("connected"), timeout=max(1.0, deadline - time.monotonic())
+            )
 
     def close(self) -> None:
         for session in reversed(self.sessions):
-            try:
+            with contextlib.suppress(Exception):  # already closed
                 session.close()
-            except Exception:  # noqa: BLE001 - already closed
-                pass
         for process in self.processes.values():
             if process.poll() is None:
                 process.terminate()

@@ -21,8 +21,10 @@ import pytest
 
 from tests.deploy.secured_cell import INTRUDER, P, SecuredCell, ask
 
-pytestmark = [pytest.mark.skipif(shutil.which("openssl") is None, reason="openssl is not installed (make-lab-ca needs it)"),
-              pytest.mark.cell]
+pytestmark = [
+    pytest.mark.skipif(shutil.which("openssl") is None, reason="openssl is not installed (make-lab-ca needs it)"),
+    pytest.mark.cell,
+]
 HOLDER = Path(__file__).with_name("deploy_lease_holder.py")
 CLIENT = "run-1"
 HOLDER_NAME = f"alice/{CLIENT}"
@@ -59,15 +61,20 @@ class Lab:
         assert '"identity": "alice"' in self.cell.output(name)
 
     def hand_pose(self, f: float) -> list[list[float | None]]:
-        return [[None if math.isnan(lo) or math.isnan(hi) or lo == hi else lo + f * (hi - lo) for lo, hi in zip(los, his)]
-                for los, his in zip(self.limits["lo"], self.limits["hi"])]
+        return [
+            [
+                None if math.isnan(lo) or math.isnan(hi) or lo == hi else lo + f * (hi - lo)
+                for lo, hi in zip(los, his, strict=False)
+            ]
+            for los, his in zip(self.limits["lo"], self.limits["hi"], strict=False)
+        ]
 
     def arm_q(self) -> list[float]:
         return self.observer.latest(f"{P}/arm/state", since=self.observer.mark())["q"]
 
     def far_target(self) -> list[float]:
         q = self.arm_q()
-        return max(FAR, key=lambda target: sum(abs(a - b) for a, b in zip(target, q)))
+        return max(FAR, key=lambda target: sum(abs(a - b) for a, b in zip(target, q, strict=False)))
 
     def sentinel(self, identity: str, session) -> None:
         """Something `identity` may do, sent after its forbidden attempts on the same link: once
@@ -85,8 +92,10 @@ class Lab:
     def wait_devices(self, arm: bool, hand: bool, timeout: float) -> None:
         deadline = time.monotonic() + timeout
         while self.cell.simulators.moving() != (arm, hand):
-            assert time.monotonic() < deadline, (f"devices moving {self.cell.simulators.moving()}, wanted {(arm, hand)}; "
-                                                 f"motions {self.cell.simulators.motions()}")
+            assert time.monotonic() < deadline, (
+                f"devices moving {self.cell.simulators.moving()}, wanted {(arm, hand)}; "
+                f"motions {self.cell.simulators.motions()}"
+            )
             time.sleep(0.02)
 
 

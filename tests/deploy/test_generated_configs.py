@@ -38,7 +38,11 @@ def _generated(out: Path) -> list[str]:
 def test_committed_files_are_what_the_roster_generates(fresh):
     files = _generated(fresh)
     assert "security/router-mtls-acl.json5" in files and "people/alice/mtls.json5" in files
-    stale = [rel for rel in files if not (DEPLOY / rel).is_file() or (DEPLOY / rel).read_bytes() != (fresh / rel).read_bytes()]
+    stale = [
+        rel
+        for rel in files
+        if not (DEPLOY / rel).is_file() or (DEPLOY / rel).read_bytes() != (fresh / rel).read_bytes()
+    ]
     assert not stale, f"stale generated files (run deploy/make-lab-config): {stale}"
     check = generate(DEPLOY, "--check")  # and nothing generated earlier is left over
     assert check.returncode == 0, check.stderr
@@ -65,13 +69,16 @@ def test_the_acl_gives_each_commander_its_own_keys_only(fresh):
     policies = {p["id"]: p for p in acl["policies"]}
     for person in roster()["people"]:
         assert rules[f"lease-of-{person}"]["key_exprs"] == [f"armhand/lease/{person}/*"]
-        assert rules[f"cmd-as-{person}"]["key_exprs"] == [f"armhand/arm/cmd/as/{person}", f"armhand/hand/cmd/as/{person}"]
+        assert rules[f"cmd-as-{person}"]["key_exprs"] == [
+            f"armhand/arm/cmd/as/{person}",
+            f"armhand/hand/cmd/as/{person}",
+        ]
         assert policies[f"as-{person}"]["subjects"] == [person]
     # Nobody may declare lease tokens or send commands on keys wider than their own.
     for rule in acl["rules"]:
         for key in rule["key_exprs"]:
             if "liveliness_token" in rule["messages"]:
-                assert not key.startswith("armhand/lease/") or key.count("/") == 3 and key.endswith("/*"), rule
+                assert not key.startswith("armhand/lease/") or (key.count("/") == 3 and key.endswith("/*")), rule
             if "query" in rule["messages"] and rule["flows"] == ["ingress"]:
                 assert "/as/*" not in key and not key.startswith("armhand/lease"), rule
     assert "change-me" not in text  # the mTLS router holds no password at all
@@ -113,5 +120,9 @@ def test_help_and_names():
 
 
 def test_readme_access_control_table_is_the_generated_one():
-    table = subprocess.run([sys.executable, str(GENERATOR), "--table"], capture_output=True, text=True, check=True).stdout
-    assert table.strip() in (DEPLOY / "README.md").read_text(), "deploy/README.md: paste `deploy/make-lab-config --table`"
+    table = subprocess.run(
+        [sys.executable, str(GENERATOR), "--table"], capture_output=True, text=True, check=True
+    ).stdout
+    assert table.strip() in (DEPLOY / "README.md").read_text(), (
+        "deploy/README.md: paste `deploy/make-lab-config --table`"
+    )

@@ -12,13 +12,17 @@ import zenoh
 
 from tests.deploy.deploy_helpers import DEPLOY, host_config, localized, make_pki
 
-pytestmark = pytest.mark.skipif(shutil.which("openssl") is None, reason="openssl is not installed (make-lab-ca needs it)")
+pytestmark = pytest.mark.skipif(
+    shutil.which("openssl") is None, reason="openssl is not installed (make-lab-ca needs it)"
+)
 
 
 @pytest.fixture
 def tls_router(router_process, zenoh_endpoint, tmp_path):
     pki = make_pki(tmp_path / "pki", "router", "alice")
-    config = localized(DEPLOY / "security" / "router-mtls-acl.json5", tmp_path / "router.json5", {"/etc/armhand/pki": str(pki)})
+    config = localized(
+        DEPLOY / "security" / "router-mtls-acl.json5", tmp_path / "router.json5", {"/etc/armhand/pki": str(pki)}
+    )
     endpoint = zenoh_endpoint.replace("tcp/", "tls/")
     router_process(config, endpoint)
     return endpoint, pki

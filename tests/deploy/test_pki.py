@@ -16,9 +16,11 @@ from pathlib import Path
 import pytest
 import zenoh
 
-from tests.deploy.deploy_helpers import DEPLOY, host_config, localized, make_pki, roster_names
+from tests.deploy.deploy_helpers import DEPLOY, host_config, localized, roster_names
 
-pytestmark = pytest.mark.skipif(shutil.which("openssl") is None, reason="openssl is not installed (make-lab-ca needs it)")
+pytestmark = pytest.mark.skipif(
+    shutil.which("openssl") is None, reason="openssl is not installed (make-lab-ca needs it)"
+)
 MAKE_LAB_CA = DEPLOY / "pki" / "make-lab-ca"
 
 

@@ -28,8 +28,9 @@ def test_login_from_the_dictionary_connects(usrpwd_router, tmp_path, identity):
         assert session.info.routers_zid()
 
 
-@pytest.mark.parametrize("login", [{"user": "alice", "password": "wrong"}, {"user": "alice", "password": "change-me-alice"},
-                                   None])
+@pytest.mark.parametrize(
+    "login", [{"user": "alice", "password": "wrong"}, {"user": "alice", "password": "change-me-alice"}, None]
+)
 def test_wrong_or_missing_login_is_refused(usrpwd_router, tmp_path, login):
     endpoint, password = usrpwd_router
     config = host_config("alice", "usrpwd", tmp_path, endpoint, password=password)

@@ -62,4 +62,4 @@ def wait_still(lab: Lab, timeout: float = 30.0) -> dict:
 
 def farthest(candidates, q: list[float]) -> list[float]:
     """The candidate joint target farthest from `q`: a move that is sure to be seen."""
-    return max(candidates, key=lambda target: sum(abs(a - b) for a, b in zip(target, q)))
+    return max(candidates, key=lambda target: sum(abs(a - b) for a, b in zip(target, q, strict=False)))

@@ -7,6 +7,7 @@ no FIN, no RST, just silence. Names carry the test run's pid so parallel runs ne
 
 from __future__ import annotations
 
+import contextlib
 import os
 import re
 import shutil
@@ -108,7 +109,8 @@ class Topology:
             _ip("netns", "add", ns)
             self._created.append(ns)
             # Created straight into the namespaces: no interface name ever lives in the root one.
-            _ip("link", "add", "eth0", "netns", ns, "type", "veth", "peer", "name", self.port(host), "netns", self.switch)
+            _ip("link", "add", "eth0", "netns", ns, "type", "veth",
+                "peer", "name", self.port(host), "netns", self.switch)
             _ip("-n", self.switch, "link", "set", self.port(host), "master", "br0", "up")
             _ip("-n", ns, "link", "set", "lo", "up")
             _ip("-n", ns, "addr", "add", f"{self.address(host)}/24", "dev", "eth0")
@@ -121,18 +123,14 @@ class Topology:
     def destroy(self) -> None:
         """Delete every namespace made (their veths go with them); safe to call twice."""
         for ns in reversed(self._created):
-            try:
+            with contextlib.suppress(RuntimeError, subprocess.TimeoutExpired):  # already gone
                 _ip("netns", "del", ns)
-            except (RuntimeError, subprocess.TimeoutExpired):
-                pass  # already gone
         self._created.clear()
         for etc in self._etc_dirs:
             shutil.rmtree(etc, ignore_errors=True)
         if self._etc_dirs:
-            try:
+            with contextlib.suppress(OSError):
                 NETNS_ETC.rmdir()  # only when empty: no other namespace's files there
-            except OSError:
-                pass
         self._etc_dirs.clear()
 
     def exec_argv(self, host: str, argv: list[str]) -> list[str]:

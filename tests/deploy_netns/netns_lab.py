@@ -126,7 +126,9 @@ class Lab:
         return process
 
     def start_router(self) -> HostProcess:
-        self.router = self.start("router", "a", [*ARMHAND, "router", "--zenoh-config", str(self.workdir / "router.json5")])
+        self.router = self.start(
+            "router", "a", [*ARMHAND, "router", "--zenoh-config", str(self.workdir / "router.json5")]
+        )
         self.router.wait_for(lambda line: line.startswith("ready"), timeout=30)
         return self.router
 

@@ -4,6 +4,7 @@ own process group, so a hung program (and anything it spawned) is killed at tear
 
 from __future__ import annotations
 
+import contextlib
 import ctypes
 import os
 import signal
@@ -24,10 +25,8 @@ def _die_with_parent() -> None:
 
 
 def _kill_group(process: subprocess.Popen, sig: int) -> None:
-    try:
+    with contextlib.suppress(ProcessLookupError):
         os.killpg(process.pid, sig)
-    except ProcessLookupError:
-        pass
 
 
 class HostProcess:
@@ -36,8 +35,16 @@ class HostProcess:
     def __init__(self, name: str, argv: list[str], env: dict[str, str] | None = None) -> None:
         self.name = name
         self.argv = argv
-        self.process = subprocess.Popen(argv, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-                                        text=True, start_new_session=True, env=env, preexec_fn=_die_with_parent)
+        self.process = subprocess.Popen(
+            argv,
+            stdin=subprocess.DEVNULL,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.STDOUT,
+            text=True,
+            start_new_session=True,
+            env=env,
+            preexec_fn=_die_with_parent,
+        )
         self.lines: list[tuple[float, str]] = []
         self._changed = threading.Condition()
         self._reader = threading.Thread(target=self._read, name=f"read {name}", daemon=True)
@@ -88,10 +95,8 @@ class HostProcess:
     def stop(self, timeout: float = 8.0) -> int:
         if self.process.poll() is None:
             _kill_group(self.process, signal.SIGTERM)
-            try:
+            with contextlib.suppress(subprocess.TimeoutExpired):
                 self.process.wait(timeout=timeout)
-            except subprocess.TimeoutExpired:
-                pass
         _kill_group(self.process, signal.SIGKILL)  # whatever it left behind in its group
         self.process.wait(timeout=10)
         self._reader.join(timeout=5)

@@ -59,7 +59,9 @@ def main() -> int:
             declared += [session.declare_subscriber(k, on_message) for k in (keys.arm_event, keys.hand_event)]
         if args.alive:
             liveliness = session.liveliness()
-            declared += [liveliness.declare_subscriber(k, on_token, history=True) for k in (keys.alive("*"), keys.lease("*"))]
+            declared += [
+                liveliness.declare_subscriber(k, on_token, history=True) for k in (keys.alive("*"), keys.lease("*"))
+            ]
         emit({"ready": True})
         stop.wait()
         for entity in declared:

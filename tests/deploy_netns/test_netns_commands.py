@@ -24,7 +24,7 @@ def test_operator_on_c_moves_the_arm_on_b_through_the_router(healthy_lab):
     assert reply["ok"] and reply["predicted_s"] > 0, reply
     next_state(lab, ARM_STATE, timeout=10, predicate=lambda s: s["moving"])
     end = wait_still(lab, timeout=reply["predicted_s"] + 15)
-    assert all(math.isclose(a, b, abs_tol=0.05) for a, b in zip(end["q"], target)), (end["q"], target)
+    assert all(math.isclose(a, b, abs_tol=0.05) for a, b in zip(end["q"], target, strict=False)), (end["q"], target)
 
 
 def test_logger_on_d_receives_every_state_message(healthy_lab):

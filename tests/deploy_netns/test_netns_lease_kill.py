@@ -34,8 +34,18 @@ def test_sigkilled_lease_holder_stops_the_moving_arm(healthy_lab):
     start = wait_still(lab)
     target = farthest(FAR, start["q"])
     since = lab.d_watch.mark()
-    holder = lab.start("lease holder", "c", [PYTHON, str(HERE / "netns_lease_holder.py"), str(lab.host_config(OPERATOR)),
-                                             "op-c", str(SLOW_JOVRD), *map(str, target)])
+    holder = lab.start(
+        "lease holder",
+        "c",
+        [
+            PYTHON,
+            str(HERE / "netns_lease_holder.py"),
+            str(lab.host_config(OPERATOR)),
+            "op-c",
+            str(SLOW_JOVRD),
+            *map(str, target),
+        ],
+    )
     try:
         _, _, line = holder.wait_for(lambda text: text.startswith('{"moving"'), timeout=30)
         predicted = json.loads(line)["predicted_s"]
@@ -50,7 +60,7 @@ def test_sigkilled_lease_holder_stops_the_moving_arm(healthy_lab):
         print(f"arm stopped {took:.2f} s after the lease holder's SIGKILL ({predicted:.1f} s move)")
         assert took <= STOP_BUDGET_S, f"stopped {took:.2f} s after the kill"
         assert stopped["_t"] < started_at + predicted - 1.0, "the move ran (nearly) to its end"
-        assert max(abs(a - b) for a, b in zip(stopped["q"], target)) > 5, (stopped["q"], target)
+        assert max(abs(a - b) for a, b in zip(stopped["q"], target, strict=False)) > 5, (stopped["q"], target)
 
         def lost(key: str) -> list[dict]:
             return [e for e in events(lab, key, since) if e["kind"] == "lease" and e["level"] == "error"]

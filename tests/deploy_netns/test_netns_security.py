@@ -49,7 +49,7 @@ def _unchanged_after(lab, since: int, before: dict, quiet_s: float = 1.0) -> lis
     after = states(lab, ARM_STATE, since)
     assert after, "no arm state reached D meanwhile"
     assert not any(s["moving"] for s in after)
-    drift = max(abs(a - b) for s in after for a, b in zip(s["q"], before["q"]))
+    drift = max(abs(a - b) for s in after for a, b in zip(s["q"], before["q"], strict=False))
     assert drift < 0.01, f"the arm moved {drift:.3f} deg"
     return after
 

@@ -55,8 +55,15 @@ class LineFault:
     codes: set[str]  # what the request pending when it struck may get
 
 
-async def cycle_faults(sim, watch: StateWatch, node: Node, key: str, faults: dict[str, LineFault],
-                       pending_request: Callable[[int], dict], works_again: Callable[[], Any]) -> dict[str, tuple[float, float]]:
+async def cycle_faults(
+    sim,
+    watch: StateWatch,
+    node: Node,
+    key: str,
+    faults: dict[str, LineFault],
+    pending_request: Callable[[int], dict],
+    works_again: Callable[[], Any],
+) -> dict[str, tuple[float, float]]:
     """Each fault in turn on `sim`: inject it with a request pending, see it in the state,
     count the request's replies, clear it, wait for a healthy state and `works_again()`.
     Returns fault -> (seconds to detection, seconds to recovery); asserts the budget."""

@@ -45,7 +45,8 @@ def test_console_switches_faults_on_and_off(tmp_path):
         assert say("wobble").startswith("error: unknown fault 'wobble'; known: drop, mute")
         assert say("slow fast").startswith("error: ")
         assert say("alarm 1010") == "ok: faults on: none"
-        assert asyncio.run(dstate(link_path)).startswith(b"Qok01061010;")  # lower case and the number: an alarm is pending
+        # Lower case and the number: an alarm is pending.
+        assert asyncio.run(dstate(link_path)).startswith(b"Qok01061010;")
         process.terminate()
         assert process.wait(timeout=10) == 0
     finally:

@@ -63,7 +63,11 @@ async def test_refused_moves_send_no_byte_and_name_the_joint(tmp_path, zenoh_end
         with pytest.raises(Refused) as error:
             await cell.client.hand.move(q, ms=100)
         assert error.value.code == "out_of_range"
-        assert "finger 1 (index) q2" in error.value.message and "90" in error.value.message and "usable" in error.value.message
+        assert (
+            "finger 1 (index) q2" in error.value.message
+            and "90" in error.value.message
+            and "usable" in error.value.message
+        )
 
         q = np.full((4, 5), NAN)
         q[0, 2] = 10.0  # ring finger has no q1
@@ -197,7 +201,12 @@ async def test_cli_movehand_from_20_numbers_and_a_file(tmp_path, zenoh_endpoint)
 
     async with hand_cell(tmp_path, zenoh_endpoint) as cell:
         loop = asyncio.get_running_loop()
-        numbers = "nan nan nan nan nan  nan 45 nan nan nan  nan nan nan nan nan  nan nan nan nan nan".split()
+        numbers = [
+            "nan", "nan", "nan", "nan", "nan",
+            "nan", "45", "nan", "nan", "nan",
+            "nan", "nan", "nan", "nan", "nan",
+            "nan", "nan", "nan", "nan", "nan",
+        ]
         result = await loop.run_in_executor(None, lambda: call("move", *numbers, "--ms", "100"))
         assert result.returncode == 0, result.stderr
         assert "accepted: 100 ms" in result.stdout
@@ -206,9 +215,15 @@ async def test_cli_movehand_from_20_numbers_and_a_file(tmp_path, zenoh_endpoint)
         assert cell.sim.pulse(channel) == CAL.joint(2, 2).angle_to_pulse(45.0)
 
         grasp = tmp_path / "grasp.toml"
-        grasp.write_text("q = [[0, 0, 0, 0, 0], [90, 90, 90, 90, 0], [nan, nan, nan, nan, nan], [nan, nan, nan, nan, nan]]\n")
+        grasp.write_text(
+            "q = [[0, 0, 0, 0, 0], [90, 90, 90, 90, 0], [nan, nan, nan, nan, nan], [nan, nan, nan, nan, nan]]\n"
+        )
         refused = await loop.run_in_executor(None, lambda: call("move", str(grasp)))
-        assert refused.returncode == 1 and "refused (out_of_range)" in refused.stderr and "finger 1 (index) q2" in refused.stderr
+        assert (
+            refused.returncode == 1
+            and "refused (out_of_range)" in refused.stderr
+            and "finger 1 (index) q2" in refused.stderr
+        )
         clamped = await loop.run_in_executor(None, lambda: call("move", str(grasp), "--clamp", "--ms", "100"))
         assert clamped.returncode == 0 and "clamped finger 1 q2: 90.00 -> 72" in clamped.stdout
         limits = await loop.run_in_executor(None, lambda: call("limits"))

@@ -21,18 +21,17 @@ def test_framing_bits_per_character():
 
 
 async def test_timeout_keeps_partial_reply_and_discard_resynchronises():
-    async with Ssc32Simulator() as simulator:
-        async with await SerialLink.open(simulator.path, baudrate=115200) as link:
-            link.write(b"VER\r")
-            with pytest.raises(SerialTimeout):
-                await link.read_exactly(100, 0.1)  # asks too much: times out...
-            assert link.in_waiting == 15            # ...but keeps what came
-            assert await link.read_until(b"\r", 1) == b"SSC32-V2.50USB\r"
-            link.write(b"Q\rQ\r")
-            await asyncio.sleep(0.05)
-            assert link.discard_input() == b".."
-            with pytest.raises(SerialTimeout):
-                await link.read_until(b"\r", 0.05)
+    async with Ssc32Simulator() as simulator, await SerialLink.open(simulator.path, baudrate=115200) as link:
+        link.write(b"VER\r")
+        with pytest.raises(SerialTimeout):
+            await link.read_exactly(100, 0.1)  # asks too much: times out...
+        assert link.in_waiting == 15            # ...but keeps what came
+        assert await link.read_until(b"\r", 1) == b"SSC32-V2.50USB\r"
+        link.write(b"Q\rQ\r")
+        await asyncio.sleep(0.05)
+        assert link.discard_input() == b".."
+        with pytest.raises(SerialTimeout):
+            await link.read_until(b"\r", 0.05)
 
 
 async def test_opening_a_missing_port_is_serial_closed(tmp_path):
@@ -53,7 +52,9 @@ async def test_closed_link_refuses_io():
 
 async def test_cr1_framing_opens_a_pty():
     # The arm's 9600 8E2 goes through the same call; a pty accepts it (and drops parity).
-    async with Ssc32Simulator(baud=9600) as simulator:
-        async with await SerialLink.open(simulator.path, LineFraming.parse(9600, "8E2")) as link:
-            link.write(b"VER\r")
-            assert await link.read_until(b"\r", 2) == b"SSC32-V2.50USB\r"
+    async with (
+        Ssc32Simulator(baud=9600) as simulator,
+        await SerialLink.open(simulator.path, LineFraming.parse(9600, "8E2")) as link,
+    ):
+        link.write(b"VER\r")
+        assert await link.read_until(b"\r", 2) == b"SSC32-V2.50USB\r"

@@ -67,7 +67,7 @@ def test_every_joint_both_ways(hand, finger_joint):
 
 
 def test_matrix_conversions_are_batched(hand):
-    q = matrix({key: 0.0 for key in CALIBRATION})
+    q = matrix(dict.fromkeys(CALIBRATION, 0.0))
     pulses = hand.angles_to_pulses(q)
     for (finger, joint), (a, _) in CALIBRATION.items():
         assert pulses[joint - 1, finger - 1] == a

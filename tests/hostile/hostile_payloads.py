@@ -162,7 +162,9 @@ def mutated(draw, valid: list[dict]):
         elif kind == 1:
             value = _replace(value, path, draw(values))
         elif kind == 2:
-            value = _replace(value, path, draw(st.sampled_from([math.nan, math.inf, -math.inf, None, True, "1", b"1", 1e309])))
+            value = _replace(
+                value, path, draw(st.sampled_from([math.nan, math.inf, -math.inf, None, True, "1", b"1", 1e309]))
+            )
         elif kind == 3:
             value = _replace(value, path, _wrap(_get(value, path)))
         elif kind == 4 and isinstance(target := _get(value, path), list) and target:

@@ -10,6 +10,7 @@ runs at least 10,000 generated inputs per parser, per op and per kinematics quer
 
 from __future__ import annotations
 
+import contextlib
 import os
 import time
 from contextlib import contextmanager
@@ -42,10 +43,8 @@ def hostile(default: int):
 
 def note(value: str) -> None:
     """hypothesis.event inside a property; a no-op in a plain test."""
-    try:
+    with contextlib.suppress(InvalidArgument):
         event(value)
-    except InvalidArgument:
-        pass
 
 
 @contextmanager

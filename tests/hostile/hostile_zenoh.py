@@ -48,7 +48,7 @@ class LoopThread:
                 self.value = value
                 self._ready.set()
                 await self._stop.wait()
-        except BaseException as error:  # noqa: BLE001 - reported to the test thread
+        except BaseException as error:  # reported to the test thread
             self.error = error
             self._ready.set()
 

@@ -10,6 +10,8 @@ tests/hostile`` scales every property to at least 10,000 inputs (see hostile_set
 
 from __future__ import annotations
 
+import contextlib
+
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
@@ -112,10 +114,8 @@ def test_payload_parsers_raise_only_remote_protocol_error(parse, payload):
 @hostile(200)
 @given(st.integers(-(2**40), 2**40), arm_text)
 def test_parse_error_message_raises_only_remote_protocol_error(no, payload):
-    try:
+    with contextlib.suppress(RemoteProtocolError):
         parse_error_message(no, payload)
-    except RemoteProtocolError:
-        pass
 
 
 QUERIES = [QueryState, QueryPosition, QueryJoints, QueryAlarm, lambda: QueryErrorMessage(5640), lambda: Servo(True)]
@@ -186,10 +186,8 @@ def test_melfa_parsers_raise_only_melfa_syntax_error(line):
             except MelfaSyntaxError as error:
                 assert str(error)
         statement = line.split(";", 2)[-1][4:]
-        try:
+        with contextlib.suppress(MelfaSyntaxError):
             parse_statement(statement)
-        except MelfaSyntaxError:
-            pass
 
 
 @hostile(300)

@@ -94,8 +94,8 @@ async def test_identities_through_server_processes(tmp_path):
 
         # Both servers require an identity: the plain key may stop and read, no more.
         limits = await anonymous.hand.limits()
-        shape = [[None if lo != lo or hi != hi or lo == hi else (lo + hi) / 2 for lo, hi in zip(l, h)]
-                 for l, h in zip(limits["lo"], limits["hi"])]
+        shape = [[None if lo != lo or hi != hi or lo == hi else (lo + hi) / 2 for lo, hi in zip(los, his, strict=False)]
+                 for los, his in zip(limits["lo"], limits["hi"], strict=False)]
         assert "cmd/as/<your identity>" in await refused(anonymous.arm.cntl(True))
         assert "cmd/as/<your identity>" in await refused(anonymous.hand.move(shape, ms=300))
         assert (await anonymous.arm.stop())["ok"] and (await anonymous.hand.stop())["ok"]

@@ -46,7 +46,9 @@ def mtls_config(cert: Path, key: Path, *, enabled: bool = True) -> zenoh.Config:
 
 
 def usrpwd_config(user: str) -> zenoh.Config:
-    return zenoh.Config.from_json5(json.dumps({"transport": {"auth": {"usrpwd": {"user": user, "password": "s3cret-9f"}}}}))
+    return zenoh.Config.from_json5(
+        json.dumps({"transport": {"auth": {"usrpwd": {"user": user, "password": "s3cret-9f"}}}})
+    )
 
 
 @needs_openssl
@@ -65,7 +67,9 @@ def test_identity_from_an_inline_certificate(tmp_path):
     cert, _key = certificate(tmp_path, "coordinator")
     config = zenoh.Config()
     config.insert_json5("transport/link/tls/enable_mtls", "true")
-    config.insert_json5("transport/link/tls/connect_certificate_base64", json.dumps(base64.b64encode(cert.read_bytes()).decode()))
+    config.insert_json5(
+        "transport/link/tls/connect_certificate_base64", json.dumps(base64.b64encode(cert.read_bytes()).decode())
+    )
     assert identity_from_config(config) == "coordinator"
 
 
@@ -133,7 +137,10 @@ def test_require_identity_follows_flag_then_settings_then_the_config(tmp_path):
     parser = _parser()
     assert require_identity_from_args(parser.parse_args([]), {}) is False  # unsecured: nothing changes
     assert require_identity_from_args(parser.parse_args(["--zenoh-config", str(secured)]), {}) is True
-    assert require_identity_from_args(parser.parse_args(["--zenoh-config", str(secured)]), {"require_identity": False}) is False
+    assert (
+        require_identity_from_args(parser.parse_args(["--zenoh-config", str(secured)]), {"require_identity": False})
+        is False
+    )
     assert require_identity_from_args(parser.parse_args([]), {"require_identity": True}) is True
     assert require_identity_from_args(parser.parse_args(["--no-require-identity", "--zenoh-config", str(secured)]),
                                       {"require_identity": True}) is False

@@ -17,8 +17,8 @@ pytestmark = pytest.mark.timeout(60)
 
 async def _shape(hand, f: float) -> list[list[float | None]]:
     limits = await hand.limits()
-    return [[None if lo != lo or hi != hi or lo == hi else lo + f * (hi - lo) for lo, hi in zip(los, his)]
-            for los, his in zip(limits["lo"], limits["hi"])]
+    return [[None if lo != lo or hi != hi or lo == hi else lo + f * (hi - lo) for lo, hi in zip(los, his, strict=False)]
+            for los, his in zip(limits["lo"], limits["hi"], strict=False)]
 
 
 async def test_hand_lease_and_require_identity(tmp_path, zenoh_endpoint):

@@ -42,9 +42,13 @@ async def test_handlers_see_the_identity_of_the_key(zenoh_endpoint):
         calls.clear()
 
         async def ask(key: str) -> dict:
-            return msgspec.msgpack.decode(await client.request(key, msgspec.msgpack.encode({"op": "who", "hold_s": 0.2})))
+            return msgspec.msgpack.decode(
+                await client.request(key, msgspec.msgpack.encode({"op": "who", "hold_s": 0.2}))
+            )
 
-        answers = await asyncio.gather(ask(KEYS.arm_cmd), ask(KEYS.cmd_as("arm", "alice")), ask(KEYS.cmd_as("arm", "bob")))
+        answers = await asyncio.gather(
+            ask(KEYS.arm_cmd), ask(KEYS.cmd_as("arm", "alice")), ask(KEYS.cmd_as("arm", "bob"))
+        )
         assert [(a["caller"], a["after"]) for a in answers] == [(None, None), ("alice", "alice"), ("bob", "bob")]
 
         for key in (KEYS.cmd_as("arm", "*"), f"{KEYS.arm_cmd}/**", f"{KEYS.arm_cmd}/as/_x", f"{KEYS.prefix}/**"):

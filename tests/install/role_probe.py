@@ -30,7 +30,7 @@ def modules(skip: list[str]) -> dict:
             continue
         try:
             importlib.import_module(info.name)
-        except BaseException:  # noqa: BLE001 - every failure is a finding, SystemExit too
+        except BaseException:  # every failure is a finding, SystemExit too
             failed[info.name] = traceback.format_exc(limit=3)[-1500:]
     distributions = sorted(d.metadata["Name"] for d in importlib.metadata.distributions()
                            if d.metadata["Name"].startswith("armhand-"))
@@ -48,7 +48,7 @@ def help_of(commands: list[str]) -> dict:
                 code = main([*command.split(), "--help"])
             except SystemExit as exit_:
                 code = exit_.code if isinstance(exit_.code, int) else (0 if exit_.code is None else 1)
-            except BaseException:  # noqa: BLE001
+            except BaseException:
                 code, err = 1, io.StringIO(traceback.format_exc(limit=4))
         results[command] = {"code": code, "stdout": out.getvalue()[:400], "stderr": err.getvalue()[-1500:]}
     return results

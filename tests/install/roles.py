@@ -228,12 +228,12 @@ def build_all(roles: tuple[str, ...] | None = None) -> dict[str, Path]:
     chosen = tuple(roles or ROLES)
     wheels_dir()
     with ThreadPoolExecutor(max_workers=len(chosen)) as pool:
-        return dict(zip(chosen, pool.map(role_venv, chosen)))
+        return dict(zip(chosen, pool.map(role_venv, chosen), strict=True))
 
 
 def _readable_by_all(tree: Path) -> None:
     """a+rX over the venv whatever this process's umask: another user runs it."""
-    for directory, dirs, files in os.walk(tree):
+    for directory, _dirs, files in os.walk(tree):
         os.chmod(directory, os.stat(directory).st_mode | 0o555)
         for name in files:
             path = os.path.join(directory, name)

@@ -23,8 +23,8 @@ EXPECTED_DISTRIBUTIONS = {
     "vision-pc": _BASE | {"armhand-coordinator", "armhand-kinematics"},
     "logger-pc": _BASE | {"armhand-kinematics"},
     "operator": _BASE,
-    "one-machine": _BASE | {"armhand-arm", "armhand-hand", "armhand-kinematics", "armhand-kinservice", "armhand-coordinator",
-                            "armhand-cell"},
+    "one-machine": _BASE | {"armhand-arm", "armhand-hand", "armhand-kinematics", "armhand-kinservice",
+                            "armhand-coordinator", "armhand-cell"},
 }
 ALL_COMMANDS = ("demo", "up", "sim cr1", "sim ssc32", "sim vision", "serve arm", "serve hand", "serve kin",
                 "serve coord", "arm", "hand", "coord", "kin", "state", "monitor", "record", "urdf", "router",
@@ -56,7 +56,9 @@ def test_every_installed_module_imports(venvs, role):
     assert all(Path(p).is_relative_to(venvs[role]) for p in found["path"]), found["path"]  # nothing of the workspace
     assert found["modules"], "no armhand module found"
     assert not any(m.startswith("armhand.tools") for m in found["modules"])  # developer tools stay off hosts
-    assert not found["failed"], "modules that do not import:\n" + "\n".join(f"{m}: {e}" for m, e in found["failed"].items())
+    assert not found["failed"], "modules that do not import:\n" + "\n".join(
+        f"{m}: {e}" for m, e in found["failed"].items()
+    )
 
 
 @pytest.mark.parametrize("role", list(roles.ROLES))

@@ -185,8 +185,13 @@ def unlimited_arm(tmp_path_factory):
     from importlib import resources
 
     text = resources.files("armhand.kinematics").joinpath("data", "rv2a.toml").read_text()
-    text = text.replace("lower = [-160.0, -45.0, 50.0, -160.0, -120.0, -200.0]", "lower = [-180.0, -180.0, -180.0, -180.0, -180.0, -180.0]")
-    text = text.replace("upper = [160.0, 135.0, 170.0, 160.0, 120.0, 200.0]", "upper = [180.0, 180.0, 180.0, 180.0, 180.0, 180.0]")
+    text = text.replace(
+        "lower = [-160.0, -45.0, 50.0, -160.0, -120.0, -200.0]",
+        "lower = [-180.0, -180.0, -180.0, -180.0, -180.0, -180.0]",
+    )
+    text = text.replace(
+        "upper = [160.0, 135.0, 170.0, 160.0, 120.0, 200.0]", "upper = [180.0, 180.0, 180.0, 180.0, 180.0, 180.0]"
+    )
     path = tmp_path_factory.mktemp("wide") / "rv2a_wide.toml"
     path.write_text(text)
     return RV2A.from_file(path)

@@ -8,12 +8,14 @@ from armhand.kinematics import RV2A, wrap_degrees
 from tests.kinematics.kin_reference import LOWER, UPPER, melfa
 
 opw = pytest.importorskip("py_opw_kinematics")
-from py_opw_kinematics._internal import Robot as OpwCore
+from py_opw_kinematics._internal import Robot as OpwCore  # noqa: E402 - only once importorskip found it
 
 
 @pytest.fixture(scope="module")
 def peer():
-    model = opw.KinematicModel(a1=100, a2=-130, b=0, c1=350, c2=250, c3=250, c4=85, offsets=(0.0,) * 6, flip_axes=(False,) * 6)
+    model = opw.KinematicModel(
+        a1=100, a2=-130, b=0, c1=350, c2=250, c3=250, c4=85, offsets=(0.0,) * 6, flip_axes=(False,) * 6
+    )
     return OpwCore(model, True)
 
 
@@ -41,7 +43,7 @@ def test_ik_solution_sets_agree_on_random_poses(arm, peer):
     rng = np.random.default_rng(31)
     T = _random_poses(rng, 4000)
     ours = arm.ik(T)
-    limits = [(float(lo), float(hi)) for lo, hi in zip(LOWER, UPPER)]
+    limits = [(float(lo), float(hi)) for lo, hi in zip(LOWER, UPPER, strict=True)]
     joints, margin, _, _, wrist = peer.reach(np.ascontiguousarray(T.reshape(-1, 16)), limits, None, 1)
     compared = 0
     for i in range(len(T)):

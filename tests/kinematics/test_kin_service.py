@@ -8,13 +8,13 @@ import math
 
 import numpy as np
 import pytest
-from tests.fixtures.zenoh_helpers import connect_config, listen_config
 
 from armhand.client.cell import Cell
 from armhand.kinematics import RV2A, ArmHand, Talos, matrix_to_xyzabc
 from armhand.kinservice.service import KinematicsService
 from armhand.runtime import Node, Refused
 from armhand.schemas import KeySpace
+from tests.fixtures.zenoh_helpers import connect_config, listen_config
 
 PREFIX = "armhand-test"
 ARM = RV2A()

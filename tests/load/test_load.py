@@ -75,12 +75,14 @@ def test_the_cell_under_ten_subscribers_and_five_commanders(capsys):
 def check_fields(load: dict) -> None:
     """The document has what `armhand bench load --json` promises its readers."""
     for state in load["states"]:
-        assert {"published", "published_per_s", "delivered_min", "missing_total", "gaps_total", "age_p99_ms_max"} <= state.keys()
+        assert {"published", "published_per_s", "delivered_min", "missing_total", "gaps_total",
+                "age_p99_ms_max"} <= state.keys()
     for event in load["events"]:
         assert {"published", "gaps_total", "missing_total", "out_of_order_total"} <= event.keys()
     assert len(load["subscribers"]) == SUBSCRIBERS
     assert {"state_received", "state_missing", "state_gaps", "event_gaps"} <= load["subscribers"][0].keys()
     assert {"all", "all but queued moves", "kin fk", "hand move (now)"} <= {row["op"] for row in load["latency"]}
     assert all({"n", "ok", "refused", "p50_ms", "p99_ms", "max_ms"} <= row.keys() for row in load["latency"])
-    assert {row["process"] for row in load["memory"]} == {"router", "sim cr1", "sim ssc32", "arm", "hand", "kin", "coord"}
+    assert {row["process"] for row in load["memory"]} == {"router", "sim cr1", "sim ssc32",
+                                                          "arm", "hand", "kin", "coord"}
     assert all(row["start_kib"] > 0 and row["end_kib"] > 0 for row in load["memory"])

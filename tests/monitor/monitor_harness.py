@@ -70,7 +70,9 @@ async def monitor_running(tmp_path: Path, *argv: str, before_start=None, extra_s
 
 
 @contextlib.asynccontextmanager
-async def monitored(tmp_path: Path, endpoint: str, *argv: str, before_start=None, extra_sinks=()) -> AsyncIterator[Monitored]:
+async def monitored(
+    tmp_path: Path, endpoint: str, *argv: str, before_start=None, extra_sinks=()
+) -> AsyncIterator[Monitored]:
     """The monitor listening on `endpoint` and a SyntheticCell connected to it, whose
     publishers already reach the monitor's subscribers when this yields."""
     async with monitor_running(tmp_path, "--prefix", PREFIX, "--listen", endpoint, *argv, before_start=before_start,

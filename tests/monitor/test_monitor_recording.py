@@ -40,14 +40,18 @@ async def test_states_events_and_vision_land_in_the_recording(tmp_path, zenoh_en
 
     target_T, _ = CELL.arm.fk(arm_trajectory(ARM_STATES)[-1], tool=CELL.tool, base=base)
 
-    async with monitored(tmp_path, zenoh_endpoint, "--camera", "cam0=" + ",".join(map(str, camera)), "--joint-hz", "0") as m:
+    async with monitored(
+        tmp_path, zenoh_endpoint, "--camera", "cam0=" + ",".join(map(str, camera)), "--joint-hz", "0"
+    ) as m:
         cell = m.publisher
         cell.base = base
         vision = cell.node.publisher(cell.node.keys.vision_objects("cam0"))
         cell._vision["cam0"] = vision
         await wait_until(lambda: vision._publisher.matching_status.matching)
         arm_q, hand_q = arm_trajectory(ARM_STATES), hand_trajectory(HAND_STATES)
-        cell.publish_event("arm", "accepted", "mov to P1", op="mov", data={"target_pose": matrix_to_xyzabc(target_T).tolist()})
+        cell.publish_event(
+            "arm", "accepted", "mov to P1", op="mov", data={"target_pose": matrix_to_xyzabc(target_T).tolist()}
+        )
         cell.publish_coord("running", 1, 3, elapsed_s=0.1)
         for i in range(HAND_STATES):
             if i % 3 == 0 and i // 3 < ARM_STATES:

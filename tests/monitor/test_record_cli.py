@@ -67,7 +67,8 @@ def test_a_recording_survives_a_signal_and_reports_per_key(tmp_path, zenoh_endpo
 
 def test_record_without_traffic_writes_a_valid_empty_recording(tmp_path):
     path = tmp_path / "empty.rrd"
-    result = subprocess.run([*CLI, "record", str(path), "--duration", "0.2", "--no-multicast-scouting", "--prefix", "armhand-nobody"],
+    result = subprocess.run([*CLI, "record", str(path), "--duration", "0.2", "--no-multicast-scouting",
+                             "--prefix", "armhand-nobody"],
                             capture_output=True, text=True, timeout=60)  # fmt: skip
     assert result.returncode == 0, result.stderr
     assert "recorded 0 messages" in result.stdout and "no messages" in result.stdout

@@ -45,7 +45,10 @@ def local_addresses() -> list[str]:
 def test_web_viewer_and_file_at_once_web_on_loopback_only(tmp_path):
     web, grpc = free_port(), free_port()
     rec = rr.RecordingStream("armhand-test")
-    sinks = open_sinks(rec, sink_args("--serve-web", "--web-port", str(web), "--grpc-port", str(grpc), "--save", str(tmp_path / "x.rrd")))
+    sinks = open_sinks(
+        rec,
+        sink_args("--serve-web", "--web-port", str(web), "--grpc-port", str(grpc), "--save", str(tmp_path / "x.rrd")),
+    )
     try:
         assert any(d.startswith(f"web viewer at http://localhost:{web}?url=") for d in sinks.described)
         with socket.create_connection(("127.0.0.1", web), timeout=2):

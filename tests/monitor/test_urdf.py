@@ -21,7 +21,8 @@ FINGERS = ("index", "middle", "ring", "little", "thumb")
 
 def rpy_matrix(roll: float, pitch: float, yaw: float) -> np.ndarray:
     """URDF's fixed-axis convention, written out independently of the code under test."""
-    cr, sr, cp, sp, cy, sy = math.cos(roll), math.sin(roll), math.cos(pitch), math.sin(pitch), math.cos(yaw), math.sin(yaw)
+    cr, sr, cp, sp = math.cos(roll), math.sin(roll), math.cos(pitch), math.sin(pitch)
+    cy, sy = math.cos(yaw), math.sin(yaw)
     Rx = np.array([[1, 0, 0], [0, cr, -sr], [0, sr, cr]])
     Ry = np.array([[cp, 0, sp], [0, 1, 0], [-sp, 0, cp]])
     Rz = np.array([[cy, -sy, 0], [sy, cy, 0], [0, 0, 1]])
@@ -128,11 +129,17 @@ def test_joints_limits_and_frame_names():
     assert {f"{f}_{part}" for f in FINGERS for part in ("base", "link1", "link2", "link3", "link4", "tip")} <= links
     assert urdf.joints["index_joint1"].get("type") == "fixed"  # fingers 1-4 have no abduction
     limit = urdf.joints["joint3"].find("limit")
-    assert float(limit.get("lower")) == pytest.approx(math.radians(50)) and float(limit.get("upper")) == pytest.approx(math.radians(170))
+    assert (float(limit.get("lower")) == pytest.approx(math.radians(50))
+            and float(limit.get("upper")) == pytest.approx(math.radians(170)))
     assert float(limit.get("velocity")) == pytest.approx(math.radians(180))
     thumb = urdf.joints["thumb_joint1"].find("limit")
-    assert float(thumb.get("lower")) == pytest.approx(math.radians(-60)) and float(thumb.get("upper")) == pytest.approx(math.radians(90))
-    assert all(link.find("visual") is not None for link in urdf.root.findall("link") if link.get("name") in ("base_link", "link2", "palm", "thumb_link3"))
+    assert (float(thumb.get("lower")) == pytest.approx(math.radians(-60))
+            and float(thumb.get("upper")) == pytest.approx(math.radians(90)))
+    assert all(
+        link.find("visual") is not None
+        for link in urdf.root.findall("link")
+        if link.get("name") in ("base_link", "link2", "palm", "thumb_link3")
+    )
 
 
 def test_a_recalibrated_description_changes_the_urdf(tmp_path: Path):

@@ -121,7 +121,8 @@ async def test_publisher_stamps_and_subscription_reaches_the_loop(zenoh_endpoint
 def echo_process(zenoh_endpoint):
     """echo_service.py serving on `zenoh_endpoint`, ready; killed at the end if still running."""
     process = subprocess.Popen(
-        [sys.executable, str(HERE / "echo_service.py"), "--prefix", "armhand-test", *cli_flags(zenoh_endpoint, listen=True)],
+        [sys.executable, str(HERE / "echo_service.py"), "--prefix", "armhand-test",
+         *cli_flags(zenoh_endpoint, listen=True)],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
     )
     try:

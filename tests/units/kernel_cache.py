@@ -27,7 +27,9 @@ WARMUP = "import armhand.kinematics as k; k.warmup()"
 
 def warm_workspace() -> subprocess.Popen:
     """Root compiles every kernel into the workspace's __pycache__ (about 2 s when already there)."""
-    return subprocess.Popen([sys.executable, "-c", WARMUP], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    return subprocess.Popen(
+        [sys.executable, "-c", WARMUP], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True
+    )
 
 
 def seed(python: Path, numba_cache: Path, user: pwd.struct_passwd) -> int:

@@ -57,7 +57,9 @@ def test_verify_finds_nothing_to_say(unit_dir):
 def test_verify_would_catch_a_unit_systemd_does_not_understand(unit_dir, tmp_path):
     """The check itself: a key systemd 252 does not know (RestartSteps= came in 254) is reported."""
     broken = tmp_path / "armhand-broken.service"
-    broken.write_text((unit_dir / "armhand-router.service").read_text().replace("[Service]", "[Service]\nRestartSteps=5"))
+    broken.write_text(
+        (unit_dir / "armhand-router.service").read_text().replace("[Service]", "[Service]\nRestartSteps=5")
+    )
     result = _analyze(tmp_path, "verify", "--man=no", broken.name)
     output = result.stdout + result.stderr
     if "RestartSteps" not in output:

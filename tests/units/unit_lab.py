@@ -116,9 +116,9 @@ class Lab:
         self.simulators: list[Simulator] = []
 
     def host(self, name: str, zenoh_from: str | None = None, services_from: str | None = None) -> Host:
-        """Host `name` with /etc/armhand/zenoh.json5 and zenoh-<service>.json5 (deploy/hosts/<zenoh_from>/routed.json5, the
-        router at this lab's port) and services.toml (deploy/hosts/<services_from>/, the
-        simulators' ptys for /dev/ttyUSB0)."""
+        """Host `name` with /etc/armhand/zenoh.json5 and zenoh-<service>.json5
+        (deploy/hosts/<zenoh_from>/routed.json5, the router at this lab's port) and services.toml
+        (deploy/hosts/<services_from>/, the simulators' ptys for /dev/ttyUSB0)."""
         host = self.hosts[name] = Host(name, self.root / name)
         if zenoh_from:
             localized(DEPLOY / "hosts" / zenoh_from / "routed.json5", host.etc / "zenoh.json5",
@@ -136,8 +136,12 @@ class Lab:
         return client_config(self.endpoint)
 
     def router_config(self, host: Host) -> None:
-        localized(DEPLOY / "router.json5", host.etc / "router.json5", {"tcp/0.0.0.0:7447": self.endpoint},
-                  optional={"multicast: { enabled: true, listen: true }": "multicast: { enabled: false, listen: false }"})
+        localized(
+            DEPLOY / "router.json5",
+            host.etc / "router.json5",
+            {"tcp/0.0.0.0:7447": self.endpoint},
+            optional={"multicast: { enabled: true, listen: true }": "multicast: { enabled: false, listen: false }"},
+        )
 
     def service(self, name: str, unit_name: str, host: str, role: str | None = None, **kwargs) -> ServiceProcess:
         """Start unit `unit_name` on `host`, from the install of `role` (default: the host's)."""

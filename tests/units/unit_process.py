@@ -96,11 +96,14 @@ class ServiceProcess:
             if not any(old in word for word in argv):
                 raise ValueError(f"{unit.name}: ExecStart has no {old!r} to replace")
             argv = [word.replace(old, new) for word in argv]
-        launcher = [str(bin_dir / "python"), "-I", "-S", str(LAUNCHER), "--umask", unit.value("Service", "UMask", "0022")]
+        launcher = [str(bin_dir / "python"), "-I", "-S", str(LAUNCHER),
+                    "--umask", unit.value("Service", "UMask", "0022")]
         if unit.flag("Service", "MemoryDenyWriteExecute"):
             launcher.append("--memory-deny-write-execute")
         groups = [g for value in unit.values("Service", "SupplementaryGroups") for g in value.split()]
-        self.argv = as_user([*launcher, "--", *argv], user, groups, no_new_privs=unit.flag("Service", "NoNewPrivileges"))
+        self.argv = as_user(
+            [*launcher, "--", *argv], user, groups, no_new_privs=unit.flag("Service", "NoNewPrivileges")
+        )
         self.env = env
         self.log_path = log_dir / f"{name}.log"
         self.process: subprocess.Popen | None = None

@@ -85,7 +85,9 @@ class Walkthrough:
             for process in machine.processes:
                 out.append(f"--- {machine.label}: {process.name} (rc {process.process.poll()})\n{process.tail(25)}")
         for machine, line, result in self.results[-6:]:
-            out.append(f"--- {machine}$ {line} -> {result.returncode}\n{result.stdout[-1500:]}\n{result.stderr[-1500:]}")
+            out.append(
+                f"--- {machine}$ {line} -> {result.returncode}\n{result.stdout[-1500:]}\n{result.stderr[-1500:]}"
+            )
         return "\n".join(out)
 
     # -- the steps ------------------------------------------------------------------------------
@@ -133,7 +135,7 @@ class Walkthrough:
 
     def _run(self, machine: Machine, line: str, name: str, step):
         first_look = name == "operator" and " state " in f" {line} " and not any(
-            m == "operator" and " state " in f" {l} " for m, l, _ in self.results)
+            m == "operator" and " state " in f" {ran} " for m, ran, _ in self.results)
         if not first_look:
             return machine.run(line, timeout=240)
         # The operator's first look waits for the cell to come up, as a person would: on a
@@ -141,8 +143,10 @@ class Walkthrough:
         deadline = time.monotonic() + 300
         while True:
             result = machine.run(line, timeout=60)
-            alive = next((l for l in result.stdout.splitlines() if l.startswith("alive:")), "")
-            if result.returncode == 0 and all(s in alive for s in ("arm", "hand", "kin", "coord")) or time.monotonic() > deadline:
+            alive = next((row for row in result.stdout.splitlines() if row.startswith("alive:")), "")
+            if (
+                result.returncode == 0 and all(s in alive for s in ("arm", "hand", "kin", "coord"))
+            ) or time.monotonic() > deadline:
                 return result
             time.sleep(1.0)
 

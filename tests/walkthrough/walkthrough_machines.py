@@ -15,6 +15,7 @@ What a test machine cannot do for real is stood in for, and only that:
 
 from __future__ import annotations
 
+import contextlib
 import os
 import pwd
 import re
@@ -49,10 +50,8 @@ def ensure_mount_points() -> list[Path]:
 
 def remove_mount_points(made: list[Path]) -> None:
     for path in reversed(made):
-        try:
+        with contextlib.suppress(OSError):
             path.rmdir()  # empty: nothing was written through to the real machine
-        except OSError:
-            pass
 
 
 class Machine:
@@ -132,7 +131,9 @@ class Machine:
 def serial_device(machine: Machine, simulator: str, link: Path) -> HostProcess:
     """A simulated controller on a pty reachable as LINK, owned root:dialout 0660 like a
     USB serial adapter, so the service user (in dialout) may open it."""
-    process = machine.start(f"sim {simulator}", f"/opt/armhand/bin/armhand sim {simulator} --link {shlex.quote(str(link))}")
+    process = machine.start(
+        f"sim {simulator}", f"/opt/armhand/bin/armhand sim {simulator} --link {shlex.quote(str(link))}"
+    )
     process.wait_for(lambda line: "simulator on" in line, timeout=120)
     device = os.path.realpath(link)
     shutil.chown(device, group="dialout")
