@@ -56,8 +56,11 @@ DIRECTORIES = (("CacheDirectory", "C", "CACHE_DIRECTORY", True), ("StateDirector
                ("ConfigurationDirectory", "E", "CONFIGURATION_DIRECTORY", False))
 
 
-def unit_directories(unit: Unit, host: Host, user: pwd.struct_passwd) -> dict[str, str]:
-    """Make the unit's directories as systemd does before ExecStart; their variables."""
+def unit_directories(unit: Unit, roots: dict[str, str], user: pwd.struct_passwd,
+                     real=Path) -> dict[str, str]:
+    """Make the unit's directories as systemd does before ExecStart; their variables.
+    `roots` say what %C %S %E are for the service; `real(path)` is where such a path is on
+    this test's disk (itself, unless the service sees its own mounts)."""
     env = {}
     for setting, root, variable, owned in DIRECTORIES:
         names = [name for value in unit.values("Service", setting) for name in value.split()]
@@ -66,14 +69,38 @@ def unit_directories(unit: Unit, host: Host, user: pwd.struct_passwd) -> dict[st
         mode = int(unit.value("Service", f"{setting}Mode", "0755"), 8)
         paths = []
         for name in names:
-            path = Path(host.roots[root]) / name
-            path.mkdir(parents=True, exist_ok=True)
+            path = f"{roots[root]}/{name}"
+            made = real(path)
+            made.mkdir(parents=True, exist_ok=True)
             if owned:
-                os.chown(path, user.pw_uid, user.pw_gid)
-            path.chmod(mode)
-            paths.append(str(path))
+                os.chown(made, user.pw_uid, user.pw_gid)
+            made.chmod(mode)
+            paths.append(path)
         env[variable] = ":".join(paths)
     return env
+
+
+def service_command(unit: Unit, roots: dict[str, str], user: pwd.struct_passwd, python: Path, *, real=Path,
+                    private_tmp: Path | None = None, localize=None) -> tuple[list[str], dict[str, str]]:
+    """The argv and environment systemd starts `unit`'s service with: its User and groups,
+    NoNewPrivileges, UMask and MemoryDenyWriteExecute (through unit_launch.py, run by the
+    install's `python`), its Environment and directories (made now), PrivateTmp in
+    `private_tmp`. `localize(word)` rewrites the argv's words where the test keeps the files."""
+    if unit.value("Service", "User") is None:
+        raise ValueError(f"{unit.name} has no User=: it would run as root")
+    env = clean_env(user) | environment(unit, roots) | unit_directories(unit, roots, user, real)
+    if unit.flag("Service", "PrivateTmp") and private_tmp is not None:
+        private_tmp.mkdir(parents=True, exist_ok=True)
+        private_tmp.chmod(0o1777)
+        env["TMPDIR"] = str(private_tmp)
+    argv = exec_argv(unit, roots, env)
+    if localize is not None:
+        argv = [localize(word) for word in argv]
+    launcher = [str(python), "-I", "-S", str(LAUNCHER), "--umask", unit.value("Service", "UMask", "0022")]
+    if unit.flag("Service", "MemoryDenyWriteExecute"):
+        launcher.append("--memory-deny-write-execute")
+    groups = [g for value in unit.values("Service", "SupplementaryGroups") for g in value.split()]
+    return as_user([*launcher, "--", *argv], user, groups, no_new_privs=unit.flag("Service", "NoNewPrivileges")), env
 
 
 class ServiceProcess:
@@ -83,33 +110,20 @@ class ServiceProcess:
                  replace: dict[str, str] | None = None):
         """`replace`: further text to change in the argv (e.g. a fixed port the unit names)."""
         self.name, self.unit, self.host = name, unit, host
-        if unit.value("Service", "User") is None:
-            raise ValueError(f"{unit.name} has no User=: it would run as root")
-        env = clean_env(user) | environment(unit, host.roots) | unit_directories(unit, host, user)
-        if unit.flag("Service", "PrivateTmp"):
-            tmp = host.root / "tmp" / unit.name
-            tmp.mkdir(exist_ok=True)
-            tmp.chmod(0o1777)
-            env["TMPDIR"] = str(tmp)
-        argv = [self._localize(word, bin_dir) for word in exec_argv(unit, host.roots, env)]
-        for old, new in (replace or {}).items():
-            if not any(old in word for word in argv):
+        self.argv, self.env = service_command(unit, host.roots, user, bin_dir / "python",
+                                              private_tmp=host.root / "tmp" / unit.name,
+                                              localize=lambda word: self._localize(word, bin_dir, replace or {}))
+        for old in replace or {}:
+            if not any(old in word for word in self.argv):
                 raise ValueError(f"{unit.name}: ExecStart has no {old!r} to replace")
-            argv = [word.replace(old, new) for word in argv]
-        launcher = [str(bin_dir / "python"), "-I", "-S", str(LAUNCHER),
-                    "--umask", unit.value("Service", "UMask", "0022")]
-        if unit.flag("Service", "MemoryDenyWriteExecute"):
-            launcher.append("--memory-deny-write-execute")
-        groups = [g for value in unit.values("Service", "SupplementaryGroups") for g in value.split()]
-        self.argv = as_user(
-            [*launcher, "--", *argv], user, groups, no_new_privs=unit.flag("Service", "NoNewPrivileges")
-        )
-        self.env = env
         self.log_path = log_dir / f"{name}.log"
         self.process: subprocess.Popen | None = None
 
-    def _localize(self, word: str, bin_dir: Path) -> str:
-        return word.replace(INSTALL_BIN, f"{bin_dir}/").replace(CONFIG_DIR, f"{self.host.etc}/")
+    def _localize(self, word: str, bin_dir: Path, replace: dict[str, str]) -> str:
+        word = word.replace(INSTALL_BIN, f"{bin_dir}/").replace(CONFIG_DIR, f"{self.host.etc}/")
+        for old, new in replace.items():
+            word = word.replace(old, new)
+        return word
 
     def start(self) -> ServiceProcess:
         with open(self.log_path, "wb") as log:

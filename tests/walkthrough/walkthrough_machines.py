@@ -26,14 +26,11 @@ from pathlib import Path
 
 from tests.deploy_netns.netns_hosts import Topology
 from tests.deploy_netns.netns_process import HostProcess, run_once
-from tests.units import kernel_cache, service_user, unit_files
+from tests.units import kernel_cache, unit_files, unit_process
 from tests.walkthrough.walkthrough_script import Step
 
 # The paths a lab host has of its own, as the README uses them.
 HOST_PATHS = ("/opt/armhand", "/etc/armhand", "/etc/systemd/system", "/var/lib/armhand", "/var/cache/armhand")
-SYSTEMD_DIRS = {"StateDirectory": "/var/lib", "CacheDirectory": "/var/cache", "ConfigurationDirectory": "/etc"}
-SYSTEMD_ENV = {"StateDirectory": "STATE_DIRECTORY", "CacheDirectory": "CACHE_DIRECTORY",
-               "ConfigurationDirectory": "CONFIGURATION_DIRECTORY"}
 ROOTS = {"C": "/var/cache", "S": "/var/lib", "E": "/etc"}
 
 
@@ -105,25 +102,16 @@ class Machine:
 
     def start_unit(self, name: str) -> HostProcess:
         """`systemctl start NAME` for a unit installed in this machine's /etc/systemd/system:
-        its ExecStart as its User, with its Environment, groups, NoNewPrivileges and the
-        state/cache directories systemd makes (and their variables)."""
+        its service started as systemd would (tests/units/unit_process.py), the paths it names
+        being this machine's own through the mounts."""
         unit = unit_files.load(f"{name}.service", self.path("/etc/systemd/system"))
         user = pwd.getpwnam(unit.value("Service", "User", "root"))
-        env = service_user.clean_env(user)
-        for key, base in SYSTEMD_DIRS.items():
-            for directory in unit.values("Service", key):
-                real = self.path(f"{base}/{directory}")
-                real.mkdir(parents=True, exist_ok=True)
-                if key != "ConfigurationDirectory":
-                    os.chown(real, user.pw_uid, user.pw_gid)
-                env[SYSTEMD_ENV[key]] = f"{base}/{directory}"
-        env |= unit_files.environment(unit, ROOTS)
-        if "NUMBA_CACHE_DIR" in env and self.venv is not None:
+        python = self.venv / "bin" / "python"
+        argv, env = unit_process.service_command(unit, ROOTS, user, python, real=self.path,
+                                                 private_tmp=self.root / "tmp" / name)
+        if "NUMBA_CACHE_DIR" in env:
             # What the first start leaves there, made in seconds (tests/units/kernel_cache.py).
-            kernel_cache.seed(self.venv / "bin" / "python", self.path(env["NUMBA_CACHE_DIR"]), user)
-        groups = [g for line in unit.values("Service", "SupplementaryGroups") for g in line.split()]
-        argv = service_user.as_user(unit_files.exec_argv(unit, ROOTS, env), user, groups,
-                                    no_new_privs=unit.flag("Service", "NoNewPrivileges"))
+            kernel_cache.seed(python, self.path(env["NUMBA_CACHE_DIR"]), user)
         environment = " ".join(shlex.quote(f"{k}={v}") for k, v in env.items())
         return self.start(name, f"env -i {environment} {shlex.join(argv)}")
 
