@@ -113,8 +113,9 @@ class ServiceProcess:
         self.argv, self.env = service_command(unit, host.roots, user, bin_dir / "python",
                                               private_tmp=host.root / "tmp" / unit.name,
                                               localize=lambda word: self._localize(word, bin_dir, replace or {}))
+        exec_start = " ".join(unit.values("Service", "ExecStart"))
         for old in replace or {}:
-            if not any(old in word for word in self.argv):
+            if old not in exec_start:
                 raise ValueError(f"{unit.name}: ExecStart has no {old!r} to replace")
         self.log_path = log_dir / f"{name}.log"
         self.process: subprocess.Popen | None = None
