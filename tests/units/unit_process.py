@@ -12,10 +12,14 @@ the lab is a folder standing for its root: `<host>/etc/armhand` replaces /etc/ar
 
 from __future__ import annotations
 
+import atexit
+import functools
 import os
 import pwd
+import shutil
 import signal
 import subprocess
+import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -80,6 +84,19 @@ def unit_directories(unit: Unit, roots: dict[str, str], user: pwd.struct_passwd,
     return env
 
 
+@functools.cache
+def _readable_launcher() -> Path:
+    """unit_launch.py where the service user can read it: the checkout may sit in a folder
+    only root can enter (a clone under a 0700 temp dir)."""
+    folder = Path(tempfile.mkdtemp(prefix="armhand-launch-"))
+    folder.chmod(0o755)
+    copy = folder / LAUNCHER.name
+    shutil.copyfile(LAUNCHER, copy)
+    copy.chmod(0o644)
+    atexit.register(shutil.rmtree, folder, True)
+    return copy
+
+
 def service_command(unit: Unit, roots: dict[str, str], user: pwd.struct_passwd, python: Path, *, real=Path,
                     private_tmp: Path | None = None, localize=None) -> tuple[list[str], dict[str, str]]:
     """The argv and environment systemd starts `unit`'s service with: its User and groups,
@@ -96,7 +113,7 @@ def service_command(unit: Unit, roots: dict[str, str], user: pwd.struct_passwd, 
     argv = exec_argv(unit, roots, env)
     if localize is not None:
         argv = [localize(word) for word in argv]
-    launcher = [str(python), "-I", "-S", str(LAUNCHER), "--umask", unit.value("Service", "UMask", "0022")]
+    launcher = [str(python), "-I", "-S", str(_readable_launcher()), "--umask", unit.value("Service", "UMask", "0022")]
     if unit.flag("Service", "MemoryDenyWriteExecute"):
         launcher.append("--memory-deny-write-execute")
     groups = [g for value in unit.values("Service", "SupplementaryGroups") for g in value.split()]
