@@ -9,6 +9,7 @@ from msgspec import Meta
 
 from armhand.schemas import checks
 from armhand.schemas.common import Command, Flag, Message, Mode, PositionTarget, Reply, Vec6
+from armhand.schemas.device import DeviceCommands
 
 Percent = Annotated[int, Meta(ge=1, le=100, description="percent, 1..100")]
 AccelPercent = Annotated[int, Meta(ge=1, le=400, description="percent, 1..400 (100 = 0.2 s to full speed)")]
@@ -59,26 +60,139 @@ class ArmState(Message, kw_only=True):
     fault: str | None = None
 
 
+# -- replies (each command names its own in `reply`) ---------------------------------
+
+
+class ControlReply(Reply, kw_only=True):
+    control: bool
+
+
+class ServoReply(Reply, kw_only=True):
+    servo: bool
+
+
+class StopReply(Reply, kw_only=True):
+    was_moving: bool
+
+
+class ResetReply(Reply, kw_only=True):
+    cleared: int | None = None
+    """the number of the alarm that was reset, None if none was pending"""
+
+
+class PositionVariableReply(Reply, kw_only=True):
+    name: str
+    pose: list[float] | None = None
+    flag: int | None = None
+
+
+class JointsVariableReply(Reply, kw_only=True):
+    name: str
+    q: list[float] | None = None
+
+
+class ToolReply(Reply, kw_only=True):
+    tool: list[float]
+
+
+class BaseReply(Reply, kw_only=True):
+    base: list[float]
+
+
+class SpdReply(Reply, kw_only=True):
+    spd: float
+
+
+class OvrdReply(Reply, kw_only=True):
+    ovrd: int
+
+
+class JovrdReply(Reply, kw_only=True):
+    jovrd: int
+
+
+class AccelReply(Reply, kw_only=True):
+    accel: list[int]
+
+
+class StatusReply(Reply, kw_only=True):
+    servo: bool
+    stopped: bool
+    control: bool
+
+
+class PositionReply(Reply, kw_only=True):
+    pose: list[float]
+    T: list[list[float]]
+    flag: int | None = None
+
+
+class FlagReply(Reply, kw_only=True):
+    flag: int
+
+
+class JointsReply(Reply, kw_only=True):
+    q: list[float]
+
+
+class WaitStopReply(Reply, kw_only=True):
+    stopped: bool = True
+    q: list[float] | None = None
+    duration_s: float | None = None
+    """how long the move that just ended took, None if none was running"""
+
+
+class MoveReply(Reply, kw_only=True):
+    """Acceptance of a motion: the controller took it; completion comes as an event."""
+
+    predicted_s: float | None = None
+
+
+class LeaseReply(Reply, kw_only=True):
+    holder: str | None = None
+    """the client id now holding the motion lease (None after a release)"""
+    identity: str | None = None
+    """the holder's authenticated identity, None without one"""
+
+
+# Seconds a client waits for wait_stop's answer beyond the wait it asked the server for.
+WAIT_STOP_REPLY_MARGIN_S = 5.0
+
+
+class MotionCommand(Command):
+    """Base of the arm's moves: lease-gated, answered with MoveReply, and in mode "wait"
+    answered only once the running move has ended."""
+
+    motion = True
+    reply = MoveReply
+
+    def reply_timeout_s(self) -> float | None:
+        return WAIT_MODE_LIMIT_S + WAIT_MODE_REPLY_MARGIN_S if getattr(self, "mode", None) == "wait" else None
+
+
 # -- commands -------------------------------------------------------------------------
 
 
 class Cntl(Command, tag="cntl"):
+    reply = ControlReply
     on: bool
 
 
 class Servo(Command, tag="servo"):
+    reply = ServoReply
     on: bool
 
 
 class Stop(Command, tag="stop"):
-    pass
+    reply = StopReply
 
 
 class Reset(Command, tag="reset"):
-    pass
+    reply = ResetReply
 
 
 class SetPosition(Command, tag="set_position"):
+    reply = PositionVariableReply
     name: str
     target: PositionTarget | None = None
     flag: Flag | None = None
@@ -96,6 +210,7 @@ class SetPosition(Command, tag="set_position"):
 
 
 class SetJoints(Command, tag="set_joints"):
+    reply = JointsVariableReply
     name: str
     q: Vec6 | None = None
     current: bool = False
@@ -112,6 +227,7 @@ class SetJoints(Command, tag="set_joints"):
 
 
 class Tool(Command, tag="tool"):
+    reply = ToolReply
     target: PositionTarget
 
     def __post_init__(self) -> None:
@@ -119,13 +235,14 @@ class Tool(Command, tag="tool"):
 
 
 class Base(Command, tag="base"):
+    reply = BaseReply
     target: PositionTarget
 
     def __post_init__(self) -> None:
         checks.position_target("target", self.target)
 
 
-class Mov(Command, tag="mov"):
+class Mov(MotionCommand, tag="mov"):
     target: PositionTarget
     flag: Flag | None = None
     mode: Mode | None = None
@@ -140,7 +257,7 @@ class Mvs(Mov, tag="mvs"):
     pass
 
 
-class Mvj(Command, tag="mvj"):
+class Mvj(MotionCommand, tag="mvj"):
     target: str | list[float]
     mode: Mode | None = None
     start_at: StartAt | None = None
@@ -150,7 +267,7 @@ class Mvj(Command, tag="mvj"):
         checks.joint_target("target", self.target)
 
 
-class Mvt(Command, tag="mvt"):
+class Mvt(MotionCommand, tag="mvt"):
     """Move relative to the current tool frame (P_CURR * target)."""
 
     target: PositionTarget
@@ -163,7 +280,7 @@ class Mvt(Command, tag="mvt"):
         checks.position_target("target", self.target)
 
 
-class Mvr(Command, tag="mvr"):
+class Mvr(MotionCommand, tag="mvr"):
     targets: Annotated[list[PositionTarget], Meta(min_length=3, max_length=3, description="three positions")]
     mode: Mode | None = None
     start_at: StartAt | None = None
@@ -187,43 +304,57 @@ class Mvc(Mvr, tag="mvc"):
 
 
 class SpdCmd(Command, tag="spd"):
+    reply = SpdReply
     value: Spd
 
 
 class Ovrd(Command, tag="ovrd"):
+    reply = OvrdReply
     value: Percent
 
 
 class Jovrd(Command, tag="jovrd"):
+    reply = JovrdReply
     value: Percent
 
 
 class Accel(Command, tag="accel"):
+    reply = AccelReply
     acc: AccelPercent
     dec: AccelPercent | None = None
 
 
 class GetState(Command, tag="get_state"):
-    pass
+    reply = StatusReply
+    reads = True
 
 
 class WaitStop(Command, tag="wait_stop"):
+    reply = WaitStopReply
+    reads = True
     timeout_s: TimeoutS = 60.0
+
+    def reply_timeout_s(self) -> float | None:
+        return self.timeout_s + WAIT_STOP_REPLY_MARGIN_S
 
 
 class GetPosition(Command, tag="get_position"):
-    pass
+    reply = PositionReply
+    reads = True
 
 
 class GetFlag(Command, tag="get_flag"):
-    pass
+    reply = FlagReply
+    reads = True
 
 
 class GetJoints(Command, tag="get_joints"):
-    pass
+    reply = JointsReply
+    reads = True
 
 
 class Acquire(Command, tag="acquire"):
+    reply = LeaseReply
     client: ClientId
 
 
@@ -244,30 +375,4 @@ ArmCommand = (
 ArmMotion = Mov | Mvs | Mvj | Mvt | Mvr | Mvr2 | Mvr3 | Mvc
 
 
-# -- replies --------------------------------------------------------------------------
-
-
-class StatusReply(Reply, kw_only=True):
-    servo: bool
-    stopped: bool
-    control: bool
-
-
-class PositionReply(Reply, kw_only=True):
-    pose: list[float]
-    T: list[list[float]]
-    flag: int | None = None
-
-
-class FlagReply(Reply, kw_only=True):
-    flag: int
-
-
-class JointsReply(Reply, kw_only=True):
-    q: list[float]
-
-
-class MoveReply(Reply, kw_only=True):
-    """Acceptance of a motion: the controller took it; completion comes as an event."""
-
-    predicted_s: float | None = None
+ARM = DeviceCommands("arm", ArmCommand, ARM_COMMANDS, stop=Stop)

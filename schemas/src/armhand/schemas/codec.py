@@ -91,6 +91,15 @@ def _ops_hint(ops: tuple[str, ...]) -> str:
     return f" (accepted ops: {', '.join(ops)})" if ops else ""
 
 
+def checked(command: msgspec.Struct, kind: Any, *, ops: tuple[str, ...] = ()) -> bytes:
+    """``command`` encoded, once it has passed the decoder its server uses (``kind``): a
+    client that sends these bytes knows the server will not refuse them as malformed.
+    BadRequest names the field otherwise."""
+    payload = encode(command)
+    decode(payload, kind, ops=ops)
+    return payload
+
+
 def refusal(code: str, message: str) -> bytes:
     return encode(Refusal(code=code, message=message))  # type: ignore[arg-type]
 

@@ -7,7 +7,7 @@ finiteness by ``__post_init__`` so the error names the field and says what is ac
 
 from __future__ import annotations
 
-from typing import Annotated, Literal
+from typing import Annotated, Any, ClassVar, Literal
 
 import msgspec
 from msgspec import Meta
@@ -57,9 +57,27 @@ class Message(msgspec.Struct, kw_only=True, forbid_unknown_fields=False):
 
 
 class Reply(msgspec.Struct, kw_only=True):
-    """Base of every successful command reply (sent with ``reply``)."""
+    """Base of every successful command reply (sent with ``reply``).
+
+    Clients decode a reply into the struct its command names (``Command.reply``); fields the
+    client does not know are ignored, so a newer server's additions do not break it.
+    ``reply["field"]`` reads a field as when replies were plain maps."""
 
     ok: bool = True
+
+    def __getitem__(self, name: str) -> Any:
+        try:
+            return getattr(self, name)
+        except AttributeError:
+            raise KeyError(name) from None
+
+    def get(self, name: str, default: Any = None) -> Any:
+        return getattr(self, name, default)
+
+    def to_dict(self) -> dict[str, Any]:
+        """The reply as the plain map the wire carries."""
+        plain: dict[str, Any] = msgspec.to_builtins(self)
+        return plain
 
 
 class Refusal(msgspec.Struct, kw_only=True):
@@ -70,8 +88,26 @@ class Refusal(msgspec.Struct, kw_only=True):
     message: str
 
 
-class Command(msgspec.Struct, kw_only=True, forbid_unknown_fields=True, tag_field="op"):
-    """Base of every command. Unknown fields are refused so a typo never goes unnoticed."""
+class Command(msgspec.Struct, kw_only=True, forbid_unknown_fields=True, omit_defaults=True, tag_field="op"):
+    """Base of every command. Unknown fields are refused so a typo never goes unnoticed.
+
+    What a server and its clients need to know about an op beyond its fields lives here, once:
+    ``reply`` (the struct the server answers with), ``motion`` (it moves the device, so a held
+    motion lease gates it), ``reads`` (it only reads: no ``accepted`` event, and it stays open
+    to callers without an identity) and ``reply_timeout_s`` (how long a client waits for the
+    answer when the op itself may take long)."""
+
+    reply: ClassVar[type[Reply]] = Reply
+    motion: ClassVar[bool] = False
+    reads: ClassVar[bool] = False
+
+    @classmethod
+    def op_name(cls) -> str:
+        return str(cls.__struct_config__.tag)
+
+    def reply_timeout_s(self) -> float | None:
+        """Seconds a client should wait for the reply; None: the connection's default."""
+        return None
 
 
 class Request(msgspec.Struct, kw_only=True, forbid_unknown_fields=True):

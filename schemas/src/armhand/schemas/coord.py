@@ -65,27 +65,6 @@ class Sequence(msgspec.Struct, kw_only=True, forbid_unknown_fields=True):
     steps: Annotated[list[Step], Meta(min_length=1, max_length=10_000)]
 
 
-class Run(Command, tag="run"):
-    sequence: Sequence | None = None
-    name: str | None = None
-
-    def __post_init__(self) -> None:
-        if (self.sequence is None) == (self.name is None):
-            raise ValueError("give exactly one of sequence (a document) and name (a stored sequence)")
-
-
-class CoordStop(Command, tag="stop"):
-    pass
-
-
-class CoordStatus(Command, tag="status"):
-    pass
-
-
-CoordCommand = Run | CoordStop | CoordStatus
-COORD_COMMANDS = (Run, CoordStop, CoordStatus)
-
-
 class CoordState(Message, kw_only=True):
     state: str = "idle"
     """idle, validating, running, done, aborted"""
@@ -99,3 +78,44 @@ class CoordState(Message, kw_only=True):
 
 class CoordStatusReply(Reply, kw_only=True):
     state: CoordState
+
+
+class RunReply(Reply, kw_only=True):
+    sequence: str
+    steps: int
+    predicted_s: float | None = None
+
+
+class CoordStopReply(Reply, kw_only=True):
+    was_running: bool
+
+
+# A run is answered once the whole sequence has been checked (every step's targets and
+# timing); that can take this long on a slow machine.
+RUN_REPLY_TIMEOUT_S = 30.0
+
+
+class Run(Command, tag="run"):
+    reply = RunReply
+    sequence: Sequence | None = None
+    name: str | None = None
+
+    def __post_init__(self) -> None:
+        if (self.sequence is None) == (self.name is None):
+            raise ValueError("give exactly one of sequence (a document) and name (a stored sequence)")
+
+    def reply_timeout_s(self) -> float | None:
+        return RUN_REPLY_TIMEOUT_S
+
+
+class CoordStop(Command, tag="stop"):
+    reply = CoordStopReply
+
+
+class CoordStatus(Command, tag="status"):
+    reply = CoordStatusReply
+    reads = True
+
+
+CoordCommand = Run | CoordStop | CoordStatus
+COORD_COMMANDS = (Run, CoordStop, CoordStatus)

@@ -15,19 +15,26 @@ import msgspec
 from armhand.schemas import arm, coord, events, hand, kin, vision
 from armhand.schemas.common import Refusal
 
+
+def _replies(commands: tuple[Any, ...]) -> tuple[Any, ...]:
+    """Every reply struct the commands name, once each, in command order."""
+    return tuple(dict.fromkeys(c.reply for c in commands))
+
+
 FAMILIES: dict[str, tuple[Any, ...]] = {
     "arm_command": (arm.ArmCommand,),
     "arm_state": (arm.ArmState,),
-    "arm_replies": (arm.StatusReply, arm.PositionReply, arm.FlagReply, arm.JointsReply, arm.MoveReply),
+    "arm_replies": _replies(arm.ARM_COMMANDS),
     "hand_command": (hand.HandCommand,),
     "hand_state": (hand.HandState,),
-    "hand_replies": (hand.HandMoveReply, hand.HandStateReply, hand.HandLimitsReply),
+    "hand_replies": _replies(hand.HAND_COMMANDS),
     "kin_requests": (kin.ArmFkRequest, kin.ArmIkRequest, kin.ArmDurationRequest,
                      kin.HandFkRequest, kin.HandIkRequest, kin.SystemFkRequest),
     "kin_replies": (kin.ArmFkReply, kin.ArmIkReply, kin.ArmDurationReply,
                     kin.HandFkReply, kin.HandIkReply, kin.SystemFkReply),
     "coord_command": (coord.CoordCommand,),
-    "coord_state": (coord.CoordState, coord.CoordStatusReply),
+    "coord_state": (coord.CoordState,),
+    "coord_replies": _replies(coord.COORD_COMMANDS),
     "sequence": (coord.Sequence,),
     "event": (events.Event,),
     "vision_objects": (vision.VisionObjects,),

@@ -8,8 +8,19 @@ import msgspec
 from msgspec import Meta
 
 from armhand.schemas import checks
-from armhand.schemas.arm import Acquire, LeaseClient, Release, StartAt, TimeoutS
+from armhand.schemas.arm import (
+    WAIT_MODE_LIMIT_S,
+    WAIT_MODE_REPLY_MARGIN_S,
+    WAIT_STOP_REPLY_MARGIN_S,
+    Acquire,
+    LeaseClient,
+    Release,
+    StartAt,
+    StopReply,
+    TimeoutS,
+)
 from armhand.schemas.common import Command, HandJoints, Message, Mode, Reply
+from armhand.schemas.device import DeviceCommands
 
 DurationMs = Annotated[int, Meta(ge=0, le=65535, description="move duration, ms (SSC-32 T, up to 65535)")]
 Channel = Annotated[
@@ -31,43 +42,7 @@ class HandState(Message, kw_only=True):
     fault: str | None = None
 
 
-class Move(Command, tag="move"):
-    q: HandJoints
-    ms: DurationMs | None = None
-    clamp: bool = False
-    mode: Mode | None = None
-    start_at: StartAt | None = None
-    client: LeaseClient | None = None
-
-    def __post_init__(self) -> None:
-        # NaN and nil both mean "leave that joint"; only infinities are wrong here.
-        checks.finite("q", self.q, allow_none=True)
-
-
-class MovePulses(Command, tag="move_pulses"):
-    pw: Annotated[dict[Channel, Pulse], Meta(min_length=1, max_length=32)]
-    ms: DurationMs = 1000
-    client: LeaseClient | None = None
-
-
-class HandStop(Command, tag="stop"):
-    pass
-
-
-class HandWaitStop(Command, tag="wait_stop"):
-    timeout_s: TimeoutS = 60.0
-
-
-class HandGetState(Command, tag="get_state"):
-    pass
-
-
-class HandLimits(Command, tag="limits"):
-    """Extension: the usable range of every joint (mechanical ∩ 500..2500 µs ∩ servo range)."""
-
-
-HAND_COMMANDS = (Move, MovePulses, HandStop, HandWaitStop, HandGetState, HandLimits, Acquire, Release)
-HandCommand = Move | MovePulses | HandStop | HandWaitStop | HandGetState | HandLimits | Acquire | Release
+# -- replies (each command names its own in `reply`) ---------------------------------
 
 
 class Clamped(msgspec.Struct, kw_only=True):
@@ -93,3 +68,68 @@ class HandStateReply(Reply, kw_only=True):
 class HandLimitsReply(Reply, kw_only=True):
     lo: list[list[float]]
     hi: list[list[float]]
+
+
+class HandWaitStopReply(Reply, kw_only=True):
+    moving: bool = False
+
+
+# -- commands -------------------------------------------------------------------------
+
+
+class Move(Command, tag="move"):
+    reply = HandMoveReply
+    motion = True
+    q: HandJoints
+    ms: DurationMs | None = None
+    clamp: bool = False
+    mode: Mode | None = None
+    start_at: StartAt | None = None
+    client: LeaseClient | None = None
+
+    def reply_timeout_s(self) -> float | None:
+        return WAIT_MODE_LIMIT_S + WAIT_MODE_REPLY_MARGIN_S if self.mode == "wait" else None
+
+    def __post_init__(self) -> None:
+        # NaN and nil both mean "leave that joint"; only infinities are wrong here.
+        checks.finite("q", self.q, allow_none=True)
+
+
+class MovePulses(Command, tag="move_pulses"):
+    reply = HandMoveReply
+    motion = True
+
+    pw: Annotated[dict[Channel, Pulse], Meta(min_length=1, max_length=32)]
+    ms: DurationMs = 1000
+    client: LeaseClient | None = None
+
+
+class HandStop(Command, tag="stop"):
+    reply = StopReply
+
+
+class HandWaitStop(Command, tag="wait_stop"):
+    reply = HandWaitStopReply
+    reads = True
+    timeout_s: TimeoutS = 60.0
+
+    def reply_timeout_s(self) -> float | None:
+        return self.timeout_s + WAIT_STOP_REPLY_MARGIN_S
+
+
+class HandGetState(Command, tag="get_state"):
+    reply = HandStateReply
+    reads = True
+
+
+class HandLimits(Command, tag="limits"):
+    """Extension: the usable range of every joint (mechanical ∩ 500..2500 µs ∩ servo range)."""
+
+    reply = HandLimitsReply
+    reads = True
+
+
+HAND_COMMANDS = (Move, MovePulses, HandStop, HandWaitStop, HandGetState, HandLimits, Acquire, Release)
+HandCommand = Move | MovePulses | HandStop | HandWaitStop | HandGetState | HandLimits | Acquire | Release
+
+HAND = DeviceCommands("hand", HandCommand, HAND_COMMANDS, stop=HandStop)
