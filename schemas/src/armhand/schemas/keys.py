@@ -89,6 +89,14 @@ class KeySpace:
     def coord_event(self) -> str:
         return self._k("coord", "event")
 
+    def device_key(self, device: str, part: str) -> str:
+        """`P/<device>/<part>` for a device's `state`, `cmd` or `event` key."""
+        if part not in ("state", "cmd", "event"):
+            raise ValueError(f"a device key is state, cmd or event, not {part!r}")
+        if not re.fullmatch(r"[a-z][a-z0-9_]*", device):
+            raise ValueError(f"device {device!r} is not a device name (lower-case letters, digits, '_')")
+        return self._k(device, part)
+
     def kin(self, query: str) -> str:
         if query not in KIN_QUERIES:
             raise ValueError(f"unknown kinematics query {query!r}; one of {', '.join(KIN_QUERIES)}")
