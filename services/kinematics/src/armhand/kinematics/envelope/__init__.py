@@ -1,0 +1,16 @@
+"""A cell's safety envelope: keep-out volumes and a workspace box in the world, checked
+against the arm's links and the hand's palm and fingers along sampled paths.
+
+    from armhand.kinematics.envelope import Envelope
+    envelope = Envelope.from_file()           # data/envelope.toml, or a path
+    violation = envelope.check(q_path, [J_now, J_commanded])
+    if violation: print(violation.message("mvs"))
+"""
+
+from .bodies import ARM_LINKS, HAND_PARTS, BodyModel
+from .check import Envelope, Violation
+from .description import read_envelope
+from .volumes import Box, Cylinder, HalfSpace, Workspace
+
+__all__ = ["ARM_LINKS", "HAND_PARTS", "BodyModel", "Box", "Cylinder", "Envelope", "HalfSpace", "Violation",
+           "Workspace", "read_envelope"]
