@@ -3,8 +3,8 @@
 import pytest
 
 from armhand.hand import protocol
-from armhand.hand.simulator_model import SG90_OWN_SPEED_US_PER_S, Ssc32Model, firmware_clamp
-from armhand.hand.simulator_parser import (
+from armhand.hand.simulator.model import SG90_OWN_SPEED_US_PER_S, Ssc32Model, firmware_clamp
+from armhand.hand.simulator.parser import (
     SimGroupMove,
     SimQueryMoving,
     SimQueryPulses,

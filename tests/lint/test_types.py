@@ -1,5 +1,5 @@
-"""mypy finds no type errors in the contract (armhand.schemas) and the runtime every service is
-built on, with the settings of the root pyproject's [tool.mypy]."""
+"""mypy finds no type errors in the contract (armhand.schemas), the runtime every service is
+built on and the typed client API, with the settings of the root pyproject's [tool.mypy]."""
 
 from __future__ import annotations
 

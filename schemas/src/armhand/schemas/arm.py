@@ -135,6 +135,11 @@ class JointsReply(Reply, kw_only=True):
     q: list[float]
 
 
+class AlarmReply(Reply, kw_only=True):
+    alarm: Alarm | None = None
+    """the alarm the controller holds now (number, ERRORMES text, level), None if none"""
+
+
 class WaitStopReply(Reply, kw_only=True):
     stopped: bool = True
     q: list[float] | None = None
@@ -172,28 +177,43 @@ class MotionCommand(Command):
 
 # -- commands -------------------------------------------------------------------------
 
+# Command-line hints (`Meta(extra={"cli": ...})`, read by the CLI that is derived from these
+# structs; they change nothing on the wire): MELFA names are case-insensitive, the wire takes
+# upper case.
+UPPER_CASE = {"cli": "upper"}
+
 
 class Cntl(Command, tag="cntl"):
+    """CNTL: take (on) or give back (off) the operation right over the controller."""
+
     reply = ControlReply
     on: bool
 
 
 class Servo(Command, tag="servo"):
+    """SERVO: servo power on or off (SRVON / SRVOFF)."""
+
     reply = ServoReply
     on: bool
 
 
 class Stop(Command, tag="stop"):
+    """STOP: stop the running move (open to every caller, whoever holds the motion lease)."""
+
     reply = StopReply
 
 
 class Reset(Command, tag="reset"):
+    """RSTALRM: reset the pending alarm."""
+
     reply = ResetReply
 
 
 class SetPosition(Command, tag="set_position"):
+    """SETPOSITION: P<name> = a pose (MELFA vector or 4x4, posture `flag`), or the current pose."""
+
     reply = PositionVariableReply
-    name: str
+    name: Annotated[str, Meta(extra=UPPER_CASE)]
     target: PositionTarget | None = None
     flag: Flag | None = None
     current: bool = False
@@ -210,8 +230,10 @@ class SetPosition(Command, tag="set_position"):
 
 
 class SetJoints(Command, tag="set_joints"):
+    """SETJOINTSVAL: J<name> = 6 joint angles in degrees, or the current joints."""
+
     reply = JointsVariableReply
-    name: str
+    name: Annotated[str, Meta(extra=UPPER_CASE)]
     q: Vec6 | None = None
     current: bool = False
 
@@ -227,6 +249,8 @@ class SetJoints(Command, tag="set_joints"):
 
 
 class Tool(Command, tag="tool"):
+    """TOOL: the tool frame (a variable, a vector or a 4x4; zeros or P_NTOOL reset it)."""
+
     reply = ToolReply
     target: PositionTarget
 
@@ -235,6 +259,8 @@ class Tool(Command, tag="tool"):
 
 
 class Base(Command, tag="base"):
+    """BASE: the base frame (a variable, a vector or a 4x4; zeros or P_NBASE reset it)."""
+
     reply = BaseReply
     target: PositionTarget
 
@@ -243,6 +269,8 @@ class Base(Command, tag="base"):
 
 
 class Mov(MotionCommand, tag="mov"):
+    """MOV: joint-interpolated move to a pose (`flag`: the posture of a vector or 4x4 target)."""
+
     target: PositionTarget
     flag: Flag | None = None
     mode: Mode | None = None
@@ -254,10 +282,12 @@ class Mov(MotionCommand, tag="mov"):
 
 
 class Mvs(Mov, tag="mvs"):
-    pass
+    """MVS: straight-line move to a pose."""
 
 
 class Mvj(MotionCommand, tag="mvj"):
+    """MVJ: joint move to 6 joint angles in degrees, or to a J variable."""
+
     target: str | list[float]
     mode: Mode | None = None
     start_at: StartAt | None = None
@@ -268,7 +298,7 @@ class Mvj(MotionCommand, tag="mvj"):
 
 
 class Mvt(MotionCommand, tag="mvt"):
-    """Move relative to the current tool frame (P_CURR * target)."""
+    """MVT: move relative to the current tool frame (P_CURR * target); `straight`: on a line (MVS)."""
 
     target: PositionTarget
     straight: bool = False
@@ -281,6 +311,8 @@ class Mvt(MotionCommand, tag="mvt"):
 
 
 class Mvr(MotionCommand, tag="mvr"):
+    """MVR: arc from the first position through the second to the third."""
+
     targets: Annotated[list[PositionTarget], Meta(min_length=3, max_length=3, description="three positions")]
     mode: Mode | None = None
     start_at: StartAt | None = None
@@ -292,44 +324,56 @@ class Mvr(MotionCommand, tag="mvr"):
 
 
 class Mvr2(Mvr, tag="mvr2"):
-    pass
+    """MVR2: arc from the first position to the third, away from the second."""
 
 
 class Mvr3(Mvr, tag="mvr3"):
-    pass
+    """MVR3: arc from the first position to the third around the second (the centre)."""
 
 
 class Mvc(Mvr, tag="mvc"):
-    pass
+    """MVC: full circle through the three positions, back to the first."""
 
 
 class SpdCmd(Command, tag="spd"):
+    """SPD: linear tool speed of Cartesian moves, mm/s."""
+
     reply = SpdReply
     value: Spd
 
 
 class Ovrd(Command, tag="ovrd"):
+    """OVRD: speed override, percent."""
+
     reply = OvrdReply
     value: Percent
 
 
 class Jovrd(Command, tag="jovrd"):
+    """JOVRD: joint speed override (joint moves), percent."""
+
     reply = JovrdReply
     value: Percent
 
 
 class Accel(Command, tag="accel"):
+    """ACCEL: acceleration and deceleration, percent (one value sets both)."""
+
     reply = AccelReply
     acc: AccelPercent
-    dec: AccelPercent | None = None
+    dec: Annotated[AccelPercent | None, Meta(extra={"cli": "positional"})] = None  # `accel 60 70`
 
 
 class GetState(Command, tag="get_state"):
+    """Servo, stopped and operation right."""
+
     reply = StatusReply
     reads = True
 
 
 class WaitStop(Command, tag="wait_stop"):
+    """Answer once the running move has ended (refused `timeout` after timeout_s)."""
+
     reply = WaitStopReply
     reads = True
     timeout_s: TimeoutS = 60.0
@@ -339,38 +383,53 @@ class WaitStop(Command, tag="wait_stop"):
 
 
 class GetPosition(Command, tag="get_position"):
+    """GETPOSITION: the tool pose (MELFA vector and 4x4) and its posture FL1."""
+
     reply = PositionReply
     reads = True
 
 
 class GetFlag(Command, tag="get_flag"):
+    """The posture flag FL1 of the current pose."""
+
     reply = FlagReply
     reads = True
 
 
 class GetJoints(Command, tag="get_joints"):
+    """GETJOINTS: the joint angles in degrees."""
+
     reply = JointsReply
     reads = True
 
 
+class GetAlarm(Command, tag="get_alarm"):
+    """ERROR: the alarm the controller holds now (number, level), with its ERRORMES text."""
+
+    reply = AlarmReply
+    reads = True
+
+
 class Acquire(Command, tag="acquire"):
+    """Take the device's exclusive motion control (lease) for a client id."""
+
     reply = LeaseReply
     client: ClientId
 
 
 class Release(Acquire, tag="release"):
-    pass
+    """Give the motion lease back."""
 
 
 MOTION_COMMANDS = (Mov, Mvs, Mvj, Mvt, Mvr, Mvr2, Mvr3, Mvc)
 ARM_COMMANDS = (
     Cntl, Servo, Stop, Reset, SetPosition, SetJoints, Tool, Base, *MOTION_COMMANDS,
-    SpdCmd, Ovrd, Jovrd, Accel, GetState, WaitStop, GetPosition, GetFlag, GetJoints, Acquire, Release,
+    SpdCmd, Ovrd, Jovrd, Accel, GetState, WaitStop, GetPosition, GetFlag, GetJoints, GetAlarm, Acquire, Release,
 )  # fmt: skip
 ArmCommand = (
     Cntl | Servo | Stop | Reset | SetPosition | SetJoints | Tool | Base | Mov | Mvs | Mvj | Mvt
     | Mvr | Mvr2 | Mvr3 | Mvc | SpdCmd | Ovrd | Jovrd | Accel | GetState | WaitStop
-    | GetPosition | GetFlag | GetJoints | Acquire | Release
+    | GetPosition | GetFlag | GetJoints | GetAlarm | Acquire | Release
 )  # fmt: skip
 ArmMotion = Mov | Mvs | Mvj | Mvt | Mvr | Mvr2 | Mvr3 | Mvc
 

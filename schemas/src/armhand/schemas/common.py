@@ -27,7 +27,11 @@ ErrorCode = Literal[
 ]
 ERROR_CODES: tuple[str, ...] = ErrorCode.__args__  # type: ignore[attr-defined]
 
-Mode = Literal["now", "wait"]
+Mode = Annotated[
+    Literal["now", "wait"],
+    Meta(description="now: stop the running move first; wait: start once it has ended "
+         "(left out: refused busy while the device moves)"),
+]
 
 Vec6 = Annotated[list[float], Meta(min_length=6, max_length=6, description="6 numbers")]
 Row4 = Annotated[list[float], Meta(min_length=4, max_length=4)]

@@ -78,6 +78,8 @@ class HandWaitStopReply(Reply, kw_only=True):
 
 
 class Move(Command, tag="move"):
+    """MOVEHAND: one group move of every joint given; out-of-range joints are refused unless `clamp`."""
+
     reply = HandMoveReply
     motion = True
     q: HandJoints
@@ -96,6 +98,8 @@ class Move(Command, tag="move"):
 
 
 class MovePulses(Command, tag="move_pulses"):
+    """Raw pulse widths by channel, for calibration work."""
+
     reply = HandMoveReply
     motion = True
 
@@ -105,10 +109,14 @@ class MovePulses(Command, tag="move_pulses"):
 
 
 class HandStop(Command, tag="stop"):
+    """Stop every hand servo where it is (open to every caller, whoever holds the motion lease)."""
+
     reply = StopReply
 
 
 class HandWaitStop(Command, tag="wait_stop"):
+    """Answer once the hand has stopped (refused `timeout` after timeout_s)."""
+
     reply = HandWaitStopReply
     reads = True
     timeout_s: TimeoutS = 60.0
@@ -118,6 +126,8 @@ class HandWaitStop(Command, tag="wait_stop"):
 
 
 class HandGetState(Command, tag="get_state"):
+    """Connected, moving, joint angles and pulse widths."""
+
     reply = HandStateReply
     reads = True
 

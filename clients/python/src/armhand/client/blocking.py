@@ -17,7 +17,8 @@ from armhand.client.cell import Cell
 
 
 class _Blocking:
-    """Calls each coroutine method of `target` on the loop and waits for its result."""
+    """Calls each coroutine method of `target` on the loop and waits for its result; the
+    ops a device client serves through its `__getattr__` are coroutine functions too."""
 
     def __init__(self, target: Any, loop: asyncio.AbstractEventLoop) -> None:
         self._target = target
@@ -33,6 +34,9 @@ class _Blocking:
             return asyncio.run_coroutine_threadsafe(attribute(*args, **kwargs), self._loop).result()
 
         return call
+
+    def __dir__(self) -> list[str]:
+        return dir(self._target)
 
 
 class BlockingCell:
@@ -53,6 +57,11 @@ class BlockingCell:
     @property
     def cell(self) -> Cell:
         return self._cell
+
+    def wrap(self, target: Any) -> Any:
+        """The blocking twin of another async object on this cell's connection, e.g. a
+        `DeviceClient(bc.cell.connection, commands)` for a command set of one's own."""
+        return _Blocking(target, self._loop)
 
     def close(self) -> None:
         if self._loop.is_running():

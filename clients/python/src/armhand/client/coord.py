@@ -7,9 +7,22 @@ import asyncio
 from collections.abc import Callable
 from typing import Any
 
-from armhand.client.connection import Connection
+import msgspec
+
+from armhand.client.connection import Connection, build, expect
 from armhand.schemas import decode_plain, ops_of
-from armhand.schemas.coord import COORD_COMMANDS, CoordCommand
+from armhand.schemas.common import Command, Reply
+from armhand.schemas.coord import (
+    COORD_COMMANDS,
+    CoordCommand,
+    CoordStatus,
+    CoordStatusReply,
+    CoordStop,
+    CoordStopReply,
+    Run,
+    RunReply,
+    Sequence,
+)
 
 FINISHED = ("done", "aborted")
 _OPS = ops_of(*COORD_COMMANDS)
@@ -20,26 +33,28 @@ class CoordClient:
         self._c = connection
         self._keys = connection.keys
 
-    async def run(self, sequence: Any = None, name: str | None = None) -> dict[str, Any]:
+    async def send(self, command: Command, timeout: float | None = None) -> Reply:
+        """Send a coordinator command struct (Run, CoordStop, CoordStatus); its reply struct."""
+        return await self._c.send(self._keys.coord_cmd, command, CoordCommand, ops=_OPS, timeout=timeout)
+
+    async def run(self, sequence: Sequence | dict[str, Any] | None = None, name: str | None = None) -> RunReply:
         """Start a sequence (a Sequence struct, its map, or `name` of a stored one). The
         whole sequence is checked first; a refusal names the step and the reason."""
-        if sequence is not None and not isinstance(sequence, dict):
-            import msgspec
+        return expect(RunReply, await self.send(build(Run, "run", self._keys.coord_cmd, sequence=sequence, name=name)))
 
-            sequence = msgspec.to_builtins(sequence)
-        return await self._c.call(self._keys.coord_cmd, {"op": "run", "sequence": sequence, "name": name}, timeout=30.0,
-                                  kind=CoordCommand, ops=_OPS)
-
-    async def stop(self) -> dict[str, Any]:
-        return await self._c.call(self._keys.coord_cmd, {"op": "stop"}, kind=CoordCommand, ops=_OPS)
+    async def stop(self) -> CoordStopReply:
+        return expect(CoordStopReply, await self.send(CoordStop()))
 
     async def status(self) -> dict[str, Any]:
-        return (await self._c.call(self._keys.coord_cmd, {"op": "status"}, kind=CoordCommand, ops=_OPS))["state"]
+        """The coordinator's CoordState, as the map `follow` and its `on_state` see."""
+        reply = expect(CoordStatusReply, await self.send(CoordStatus()))
+        state: dict[str, Any] = msgspec.to_builtins(reply.state)
+        return state
 
     async def follow(self, sequence_name: str, on_state: Callable[[dict[str, Any]], None] | None = None,
                      timeout: float = 3600.0) -> dict[str, Any]:
         """Wait until `sequence_name` is done or aborted; `on_state` sees every CoordState."""
-        finished: asyncio.Future = asyncio.get_running_loop().create_future()
+        finished: asyncio.Future[dict[str, Any]] = asyncio.get_running_loop().create_future()
 
         def on_sample(_key: str, payload: bytes) -> None:
             state = decode_plain(payload)

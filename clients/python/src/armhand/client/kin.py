@@ -24,7 +24,7 @@ class KinClient:
         reply = await self._c.call(
             self._keys.kin("arm/duration"), {"from_q": from_q, "op": op, "target": target, **speed}
         )
-        return reply["seconds"]
+        return float(reply["seconds"])
 
     async def hand_fk(self, q: Any) -> dict[str, Any]:
         return await self._c.call(self._keys.kin("hand/fk"), {"q": q})

@@ -6,11 +6,16 @@ import argparse
 import asyncio
 import sys
 
-from armhand.arm.arm_line import DEFAULT_ANSWER_MARGIN_S, DEFAULT_MOVE_GAP_S
 from armhand.arm.server import ArmServer
+from armhand.arm.server.line import DEFAULT_ANSWER_MARGIN_S, DEFAULT_MOVE_GAP_S
 from armhand.runtime import Node, run_service
 from armhand.runtime.serial_link import LineFraming
-from armhand.runtime.zenoh_config import add_require_identity_argument, require_identity_from_args, settings_from_args
+from armhand.runtime.zenoh_config import (
+    add_require_identity_argument,
+    device_port,
+    require_identity_from_args,
+    settings_from_args,
+)
 
 HELP = "arm device server (CR1 over RS-232)"
 DESCRIPTION = f"""Serve the RV-2A arm on Zenoh: ArmState on P/arm/state, commands on P/arm/cmd and
@@ -50,10 +55,7 @@ def _setting(args: argparse.Namespace, settings: dict, name: str, default):
 def run(args: argparse.Namespace) -> int:
     try:
         settings = settings_from_args(args, "arm")
-        port = args.port or settings.get("port")
-        if not port:
-            print("armhand serve arm: give --port (or port in the [arm] table of --config)", file=sys.stderr)
-            return 2
+        port = device_port(args, settings, "arm")
         baud = int(_setting(args, settings, "baud", 9600))
         framing = str(_setting(args, settings, "framing", "8E2"))
         LineFraming.parse(baud, framing)  # refuse a bad framing before opening anything

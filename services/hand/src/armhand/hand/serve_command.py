@@ -10,7 +10,12 @@ from armhand.hand.calibration import CalibrationError
 from armhand.hand.calibration_file import load_calibration
 from armhand.hand.server import DEFAULT_MS, HandServer
 from armhand.runtime import Node, run_service
-from armhand.runtime.zenoh_config import add_require_identity_argument, require_identity_from_args, settings_from_args
+from armhand.runtime.zenoh_config import (
+    add_require_identity_argument,
+    device_port,
+    require_identity_from_args,
+    settings_from_args,
+)
 
 HELP = "hand device server (SSC-32 over serial)"
 DESCRIPTION = """Serve the TALOS hand on Zenoh: HandState on P/hand/state, commands on P/hand/cmd and
@@ -36,10 +41,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     try:
         settings = settings_from_args(args, "hand")
-        port = args.port or settings.get("port")
-        if not port:
-            print("armhand serve hand: give --port (or port in the [hand] table of --config)", file=sys.stderr)
-            return 2
+        port = device_port(args, settings, "hand")
         calibration = load_calibration(args.calibration or settings.get("calibration"))
         require_identity = require_identity_from_args(args, settings)
     except (OSError, ValueError, CalibrationError) as error:

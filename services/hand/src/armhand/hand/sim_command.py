@@ -17,8 +17,7 @@ import sys
 
 from armhand.hand.calibration import CalibrationError
 from armhand.hand.calibration_file import load_calibration
-from armhand.hand.simulator import SSC32_BAUD_RATES, Ssc32Simulator
-from armhand.hand.simulator_model import DEFAULT_VERSION
+from armhand.hand.simulator import DEFAULT_VERSION, SSC32_BAUD_RATES, Ssc32Simulator
 from armhand.runtime import logs
 from armhand.runtime.simulator_process import FAULTS_HELP, run_simulator
 

@@ -76,7 +76,8 @@ def dispatch_table(commands: DeviceCommands, ops: object, lease: MotionLease | N
 def _lease_handler(lease: MotionLease, op: str) -> Handler:
     async def handle(command: Any) -> Reply:
         result = await (lease.acquire if op == "acquire" else lease.release)(command.client)
-        return type(command).reply(**result)
+        reply: Reply = type(command).reply(**result)
+        return reply
 
     return handle
 

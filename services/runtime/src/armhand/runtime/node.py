@@ -39,6 +39,13 @@ AliveHandler = Callable[[str, bool], None]
 _REFUSAL = msgspec.msgpack.Decoder(Refusal)
 
 
+# Samples and replies are handed to the loop from the Zenoh thread that received them, not
+# from a Python thread per callback (zenoh-python's default): a device server publishes an
+# event before it replies, and with a thread per callback the reply could reach the loop
+# first. The callbacks only schedule work on the loop, so the network thread is not held.
+_INDIRECT = False
+
+
 class Node:
     """A process's Zenoh session plus the asyncio bridge to it."""
 
@@ -144,7 +151,7 @@ class Node:
 
         self.session.get(
             key,
-            zenoh.handlers.Callback(on_reply, on_done),
+            zenoh.handlers.Callback(on_reply, on_done, indirect=_INDIRECT),
             payload=payload,
             timeout=timeout,
             consolidation=zenoh.ConsolidationMode.NONE,
@@ -311,7 +318,7 @@ class Node:
         def on_sample(sample: zenoh.Sample) -> None:  # Zenoh thread
             self._call_soon(handler, str(sample.key_expr), sample.payload.to_bytes())
 
-        subscriber = self.session.declare_subscriber(key, zenoh.handlers.Callback(on_sample))
+        subscriber = self.session.declare_subscriber(key, zenoh.handlers.Callback(on_sample, indirect=_INDIRECT))
         self._declared.append(subscriber)
         return subscriber
 
@@ -324,7 +331,7 @@ class Node:
             self._call_soon(handler, str(sample.key_expr), sample.kind == zenoh.SampleKind.PUT)
 
         subscriber = self.session.liveliness().declare_subscriber(
-            key_expr, zenoh.handlers.Callback(on_sample), history=True
+            key_expr, zenoh.handlers.Callback(on_sample, indirect=_INDIRECT), history=True
         )
         self._declared.append(subscriber)
         return subscriber

@@ -92,6 +92,15 @@ def settings_from_args(args: argparse.Namespace, section: str) -> dict[str, Any]
     return table
 
 
+def device_port(args: argparse.Namespace, settings: dict[str, Any], section: str) -> str:
+    """A device server's serial port: --port, else `port` in the `[section]` table of --config;
+    ValueError saying where to give it when neither does."""
+    port = getattr(args, "port", None) or settings.get("port")
+    if not port:
+        raise ValueError(f"give --port (or port in the [{section}] table of --config)")
+    return str(port)
+
+
 def identity_from_args(args: argparse.Namespace, config: zenoh.Config | None = None) -> str | None:
     """The identity this command acts under: --identity (or env ARMHAND_IDENTITY), else the
     one its Zenoh config authenticates as, else None (anonymous). ValueError if unusable."""

@@ -18,7 +18,8 @@ import numpy as np
 from armhand.client.cell import Cell
 from armhand.hand.calibration_file import default_calibration
 from armhand.hand.protocol import GroupMove, QueryMoving, QueryPulses, encode
-from armhand.hand.server import POLL_CHUNK, HandServer
+from armhand.hand.server import HandServer
+from armhand.hand.server.poller import POLL_CHUNK
 from armhand.hand.simulator import Ssc32Simulator
 from armhand.runtime import Node
 from armhand.runtime.zenoh_config import build_config

@@ -20,8 +20,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from armhand.arm.arm_model import ArmSettings
-from armhand.arm.arm_targets import PoseTarget, describe_pose, posture
+from armhand.arm.server.model import ArmSettings
+from armhand.arm.server.targets import PoseTarget, describe_pose, posture
 from armhand.kinematics import RV2A, plan_arc, plan_mov, plan_mvs, track_joints, xyzabc_to_matrix
 from armhand.kinematics.motion import path_points, path_times
 from armhand.runtime import Refused

@@ -21,17 +21,25 @@ from collections.abc import Callable
 
 import numpy as np
 
-from armhand.arm.arm_line import Answer, ControllerLine, GarbledAnswer
-from armhand.arm.arm_model import ArmModel
-from armhand.arm.arm_motion_tracker import MotionTracker
-from armhand.arm.protocol import ControllerState, JointsReport, QueryAlarm, QueryJoints, QueryPosition, QueryState
+from armhand.arm.protocol import (
+    AlarmReport,
+    ControllerState,
+    JointsReport,
+    QueryAlarm,
+    QueryJoints,
+    QueryPosition,
+    QueryState,
+)
+from armhand.arm.server.line import Answer, ControllerLine, GarbledAnswer
+from armhand.arm.server.model import ArmModel
+from armhand.arm.server.motion_tracker import MotionTracker
 from armhand.kinematics import xyzabc_to_matrix
 from armhand.runtime.device_link import NotConnected
 from armhand.runtime.logs import EventLog
 from armhand.runtime.serial_link import SerialLink, SerialTimeout
 from armhand.schemas import arm as msg
 
-__all__ = ["ArmPoller"]
+__all__ = ["ArmPoller", "alarm_of"]
 
 Emit = Callable[..., None]
 # How far PPOSF may lie from FK of JPOSF (2-decimal joints) before TOOL/BASE are suspect.
@@ -41,6 +49,13 @@ _ALARM_LEVELS = {"L": 1, "H": 2}  # ERROR reports a level letter; the schema car
 # Joints are read this often when the arm stands still (the teaching pendant could jog it
 # in TEACH mode without DSTATE showing a move).
 IDLE_JOINTS_PERIOD_S = 1.0
+
+
+def alarm_of(report: AlarmReport, text: str) -> msg.Alarm:
+    """A pending alarm as the contract carries it: ERROR's number and level, ERRORMES's text."""
+    level = report.level or ""
+    return msg.Alarm(no=report.no or 0, message=text,
+                     level=int(level) if level.isdigit() else _ALARM_LEVELS.get(level, 0))
 
 
 class ArmPoller:
@@ -95,11 +110,9 @@ class ArmPoller:
         if not answer.ok or report is None or not report.pending:
             return
         text = await self.line.error_text(report.no)
-        level = report.level or ""
-        self.model.alarm = msg.Alarm(no=report.no, message=text,
-                                     level=int(level) if level.isdigit() else _ALARM_LEVELS.get(level, 0))
+        self.model.alarm = alarm_of(report, text)
         self._emit("alarm", f"alarm {report.no}: {text or '(no text)'}", level="error",
-                   data={"no": report.no, "message": text, "level": level})
+                   data={"no": report.no, "message": text, "level": report.level or ""})
 
     # -- the handshake --------------------------------------------------------------------------
 

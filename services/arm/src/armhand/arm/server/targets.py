@@ -14,9 +14,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from armhand.arm.arm_model import ArmSettings
 from armhand.arm.protocol import Command, LocalProtocolError, SetJoints, SetPosition
 from armhand.arm.protocol.wire_format import check_joint_name, check_position_expression
+from armhand.arm.server.model import ArmSettings
 from armhand.kinematics import FL1_NAMES, matrix_to_xyzabc, xyzabc_to_matrix
 from armhand.runtime import Refused
 

@@ -4,7 +4,7 @@ EXEC on acceptance, not on completion).
 A move counts as running from the controller's QoK until a DSTATE asked after that QoK
 shows the RUN bit clear *and* a JPOSF asked after that DSTATE has come back, so that when
 `wait_stop` returns (or a queued move starts) the joints in the state are the final ones.
-Line serial numbers order all of this (see `arm_line`). Events: `accepted` at the QoK,
+Line serial numbers order all of this (see `line`). Events: `accepted` at the QoK,
 `started` when a DSTATE first shows the move running (a move too short to be seen running
 gets it just before its end), then one of `done`, `stopped` (after STOP, SRVOFF or a 'now'
 pre-emption) or `error` (an alarm ended it, the link went away). A move someone else

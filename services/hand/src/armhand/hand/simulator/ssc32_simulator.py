@@ -1,8 +1,8 @@
 """SSC-32 simulator on a pseudo-terminal: the hand server's stand-in for the real board.
 
 The pty and the baud-rate pacing come from `armhand.runtime.pty_link`; the command
-syntax from `simulator_parser` (its own, not the driver's); the servo behaviour from
-`simulator_model`. This module only wires them to the event loop's clock.
+syntax from `parser` (its own, not the driver's); the servo behaviour from
+`model`. This module only wires them to the event loop's clock.
 
 In-process use (tests, demos)::
 
@@ -23,8 +23,8 @@ from collections import deque
 from collections.abc import Mapping
 
 from armhand.hand.calibration_file import default_calibration
-from armhand.hand.simulator_model import DEFAULT_VERSION, Ssc32Model
-from armhand.hand.simulator_parser import SimLine, Ssc32LineReader
+from armhand.hand.simulator.model import DEFAULT_VERSION, Ssc32Model
+from armhand.hand.simulator.parser import SimLine, Ssc32LineReader
 from armhand.runtime.line_faults import FaultSwitches
 from armhand.runtime.pty_link import PtyLink
 from armhand.runtime.serial_link import LineFraming

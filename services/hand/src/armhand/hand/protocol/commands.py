@@ -1,48 +1,15 @@
-"""SSC-32 wire protocol, sans-I/O: commands to bytes, received bytes to replies.
-
-Nothing here touches a port or a clock (in the style of h11/wsproto): the hand server
-encodes a command, writes the bytes itself, and feeds whatever the port returns into a
-`ReplyParser`, which knows which replies the commands in flight owe.
+"""SSC-32 commands and their exact bytes.
 
 Encoding refuses invalid values instead of sending them: the SSC-32 has no error reply
-and would silently ignore (or, worse, half-execute) a malformed line.
-
-Replies: `Q` -> one byte `.` (idle) or `+` (moving); each `QP<ch>` -> one
-binary byte = pulse width / 10; `VER` -> text ending in CR. Moves and `STOP` answer nothing.
-"""
+and would silently ignore (or, worse, half-execute) a malformed line."""
 
 from __future__ import annotations
 
 import operator
-from collections import deque
 from collections.abc import Mapping
 from dataclasses import dataclass
-from types import MappingProxyType
 
-__all__ = [
-    "CHANNELS",
-    "MAX_SPEED_US_PER_S",
-    "MAX_TIME_MS",
-    "PULSE_MAX_US",
-    "PULSE_MIN_US",
-    "PULSE_OFF",
-    "Command",
-    "GroupMove",
-    "LocalProtocolError",
-    "MovingReply",
-    "PulsesReply",
-    "QueryMoving",
-    "QueryPulses",
-    "QueryVersion",
-    "RemoteProtocolError",
-    "Reply",
-    "ReplyParser",
-    "ServoMove",
-    "StopServo",
-    "VersionReply",
-    "encode",
-    "expected_reply_length",
-]
+from armhand.hand.protocol.errors import LocalProtocolError
 
 CHANNELS = range(32)
 PULSE_MIN_US = 500
@@ -50,16 +17,7 @@ PULSE_MAX_US = 2500
 PULSE_OFF = 0  # `P0` switches the channel's pulse off
 MAX_TIME_MS = 65535
 MAX_SPEED_US_PER_S = 65535  # the firmware's S field is 16-bit
-MAX_VERSION_LENGTH = 64  # a VER reply longer than this without CR means we lost sync
 TERMINATOR = b"\r"
-
-
-class LocalProtocolError(ValueError):
-    """We were asked to encode something the SSC-32 must never receive."""
-
-
-class RemoteProtocolError(ValueError):
-    """The controller sent bytes that do not fit the replies we expect (lost sync)."""
 
 
 def _as_int(value: object, what: str) -> int:
@@ -206,129 +164,3 @@ def expected_reply_length(command: Command) -> int | None:
     if isinstance(command, QueryVersion):
         return None
     return 0
-
-
-@dataclass(frozen=True)
-class MovingReply:
-    """Answer to `Q`."""
-
-    moving: bool
-
-
-@dataclass(frozen=True)
-class PulsesReply:
-    """Answer to `QP...`: pulse width by channel, in µs (10 µs resolution; 0 = off)."""
-
-    pulses: Mapping[int, int]
-
-    def __post_init__(self) -> None:
-        object.__setattr__(self, "pulses", MappingProxyType(dict(self.pulses)))
-
-    def __eq__(self, other: object) -> bool:
-        return isinstance(other, PulsesReply) and dict(self.pulses) == dict(other.pulses)
-
-    def __hash__(self) -> int:
-        return hash(tuple(sorted(self.pulses.items())))
-
-
-@dataclass(frozen=True)
-class VersionReply:
-    """Answer to `VER`, without the CR."""
-
-    text: str
-
-
-Reply = MovingReply | PulsesReply | VersionReply
-
-
-class ReplyParser:
-    """Turns received bytes into replies, in the order the commands were sent.
-
-    Call `expect(command)` for every command written (commands without a reply are
-    accepted and ignored, so the caller can pass everything it sends), then `feed(data)`
-    with each chunk the port delivers; it returns the replies completed by that chunk.
-    Bytes that arrive with no reply owed, or a `Q` answer that is neither `.` nor `+`,
-    raise `RemoteProtocolError`; after that (or after a timeout) call `reset()` and
-    discard the port's input to resynchronise.
-    """
-
-    def __init__(self) -> None:
-        self._in_flight: deque[Command] = deque()
-        self._buffer = bytearray()
-
-    @property
-    def pending(self) -> tuple[Command, ...]:
-        """Commands whose reply has not been (completely) received yet."""
-        return tuple(self._in_flight)
-
-    @property
-    def awaiting_reply(self) -> bool:
-        return bool(self._in_flight)
-
-    @property
-    def buffered(self) -> bytes:
-        """Bytes received that do not yet complete a reply."""
-        return bytes(self._buffer)
-
-    def expect(self, command: Command) -> None:
-        """Record that `command` was sent, so its reply is parsed when it comes."""
-        if expected_reply_length(command) != 0:
-            self._in_flight.append(command)
-
-    def send(self, command: Command) -> bytes:
-        """`encode(command)` and `expect(command)` in one step; write the bytes returned."""
-        data = encode(command)
-        self.expect(command)
-        return data
-
-    def reset(self) -> None:
-        """Forget every command in flight and every buffered byte."""
-        self._in_flight.clear()
-        self._buffer.clear()
-
-    def feed(self, data: bytes) -> list[Reply]:
-        self._buffer.extend(data)
-        replies: list[Reply] = []
-        while self._buffer:
-            if not self._in_flight:
-                junk = bytes(self._buffer)
-                self._buffer.clear()
-                raise RemoteProtocolError(f"unexpected bytes with no reply owed: {junk!r}")
-            reply = self._take_reply(self._in_flight[0])
-            if reply is None:
-                break
-            self._in_flight.popleft()
-            replies.append(reply)
-        return replies
-
-    def _take_reply(self, command: Command) -> Reply | None:
-        if isinstance(command, QueryMoving):
-            byte = self._buffer[0]
-            del self._buffer[0]
-            if byte == ord("."):
-                return MovingReply(False)
-            if byte == ord("+"):
-                return MovingReply(True)
-            self._in_flight.popleft()
-            raise RemoteProtocolError(f"Q answered {bytes([byte])!r}, expected b'.' or b'+'")
-        if isinstance(command, QueryPulses):
-            count = len(command.channels)
-            if len(self._buffer) < count:
-                return None
-            values = self._buffer[:count]
-            del self._buffer[:count]
-            return PulsesReply({channel: value * 10
-                                for channel, value in zip(command.channels, values, strict=True)})
-        # QueryVersion: text up to CR
-        end = self._buffer.find(TERMINATOR)
-        if end < 0:
-            if len(self._buffer) > MAX_VERSION_LENGTH:
-                junk = bytes(self._buffer)
-                self._in_flight.popleft()
-                self._buffer.clear()
-                raise RemoteProtocolError(f"VER reply without CR: {junk!r}")
-            return None
-        text = bytes(self._buffer[:end]).decode("ascii", errors="replace")
-        del self._buffer[:end + 1]
-        return VersionReply(text.strip())
-

@@ -8,7 +8,7 @@ a reply. It is stricter than the firmware on purpose: a line with any malformed 
 dropped whole, so a driver bug shows up as "nothing happened" instead of a half move.
 
 Values are reported as written; the firmware's clamping (P1..499 -> 500 etc.) is the
-model's job (`simulator_model`), since it is behaviour, not syntax.
+model's job (`model`), since it is behaviour, not syntax.
 """
 
 from __future__ import annotations

@@ -7,13 +7,14 @@ controller's own text (ERRORMES). Line failures become `not_ready` (nothing was 
 
 from __future__ import annotations
 
-from armhand.arm.arm_line import Answer, GarbledAnswer
+from armhand.arm.server.line import Answer, GarbledAnswer
 from armhand.runtime import Refused
 from armhand.runtime.device_link import NotConnected
+from armhand.runtime.device_server import DeviceRefused
 from armhand.runtime.serial_link import SerialTimeout
 
 __all__ = ["BUSY_RUNNING", "CANNOT_EXECUTE_DURING_ALARM", "OPERATION_DISABLED", "SERVO_OFF",
-           "ControllerRefused", "controller_refusal", "line_failure"]
+           "controller_refusal", "line_failure"]
 
 # The CR1's error numbers seen in practice
 CANNOT_EXECUTE_DURING_ALARM = 5600
@@ -22,34 +23,27 @@ BUSY_RUNNING = 5640
 OPERATION_DISABLED = 6020
 
 
-class ControllerRefused(Refused):
-    """The controller itself answered QeR: `no` is its error number."""
-
-    def __init__(self, code: str, message: str, no: int) -> None:
-        super().__init__(code, message)
-        self.no = no
-
-
-def controller_refusal(answer: Answer, text: str, pending_alarm: str = "") -> ControllerRefused:
+def controller_refusal(answer: Answer, text: str, pending_alarm: str = "") -> DeviceRefused:
     """The refusal for a `QeR<no.>` answer; `text` is ERRORMES<no.>'s, `pending_alarm`
-    describes the alarm the controller holds (for 5600)."""
+    describes the alarm the controller holds (for 5600). The controller's error number goes
+    into the `error` event as `no`."""
     no = answer.reply.error_no or 0
     said = f"{no}" + (f" {text}" if text else "")
     sent = answer.text
     if no == BUSY_RUNNING:
-        return ControllerRefused("busy", f"the controller refused {sent}: a move is running ({said}); "
-                                         "send mode 'now' to pre-empt it or 'wait' to queue after it", no)
+        return DeviceRefused("busy", f"the controller refused {sent}: a move is running ({said}); "
+                                     "send mode 'now' to pre-empt it or 'wait' to queue after it", no=no)
     if no == OPERATION_DISABLED:
-        return ControllerRefused("not_ready", f"the controller refused {sent}: operation disabled ({said}); "
-                                              "send cntl on first to take the operation right", no)
+        return DeviceRefused("not_ready", f"the controller refused {sent}: operation disabled ({said}); "
+                                          "send cntl on first to take the operation right", no=no)
     if no == SERVO_OFF:
-        return ControllerRefused("not_ready", f"the controller refused {sent}: the servo is off ({said}); "
-                                              "send servo on first", no)
+        return DeviceRefused("not_ready", f"the controller refused {sent}: the servo is off ({said}); "
+                                          "send servo on first", no=no)
     if no == CANNOT_EXECUTE_DURING_ALARM:
         alarm = f" (pending: {pending_alarm})" if pending_alarm else ""
-        return ControllerRefused("not_ready", f"the controller refused {sent}: an alarm is pending{alarm} ({said}); "
-                                              "send reset first", no)
-    return ControllerRefused("device_error", f"the controller refused {sent} with error {said}", no)
+        return DeviceRefused("not_ready", f"the controller refused {sent}: an alarm is pending{alarm} ({said}); "
+                                          "send reset first", no=no)
+    return DeviceRefused("device_error", f"the controller refused {sent} with error {said}", no=no)
 
 
 def line_failure(error: Exception, what: str, *, sent: bool) -> Refused:

@@ -1,24 +1,20 @@
-"""The arm's non-motion ops: operation right, servo, STOP, alarm reset, variables, frames,
+"""The arm's ops: one coroutine method per op of `schemas.arm.ARM`, named as the op, which
+the device-server skeleton dispatches to (the lease ops it serves itself).
+
+Here the non-motion ones: operation right, servo, STOP, alarm reset, variables, frames,
 speed parameters and the one-off queries, each as the controller lines the lab's toolbox
-sent (`1;1;CNTLON`, `1;1;EXECSPD 400`, `1;1;DSTATE`, `1;9;PPOSF`, ...)."""
+sent (`1;1;CNTLON`, `1;1;EXECSPD 400`, `1;1;DSTATE`, `1;9;PPOSF`, ...). The moves come
+from `ArmMotions`. Each returns the reply struct its command names."""
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 
-from armhand.arm.arm_model import ArmModel
-from armhand.arm.arm_motion_tracker import MotionTracker
-from armhand.arm.arm_poller import ArmPoller
-from armhand.arm.arm_requests import ArmRequests
-from armhand.arm.arm_targets import (
-    RESERVED_NAMES,
-    KnownPose,
-    VariableMirror,
-    literal_pose,
-    resolve_frame,
-)
 from armhand.arm.protocol import (
     Acceleration,
+    AlarmReport,
     Base,
     Control,
     ControllerState,
@@ -28,6 +24,7 @@ from armhand.arm.protocol import (
     LocalProtocolError,
     Override,
     PositionReport,
+    QueryAlarm,
     QueryJoints,
     QueryPosition,
     QueryState,
@@ -39,11 +36,24 @@ from armhand.arm.protocol import (
     Stop,
     Tool,
 )
-from armhand.kinematics import xyzabc_to_matrix
+from armhand.arm.server.model import ArmModel
+from armhand.arm.server.motion_tracker import MotionTracker
+from armhand.arm.server.motions import ArmMotions
+from armhand.arm.server.poller import ArmPoller, alarm_of
+from armhand.arm.server.requests import ArmRequests
+from armhand.arm.server.targets import (
+    RESERVED_NAMES,
+    KnownPose,
+    VariableMirror,
+    literal_pose,
+    resolve_frame,
+)
+from armhand.kinematics import RV2A, xyzabc_to_matrix
 from armhand.runtime import Refused
 from armhand.schemas import arm as msg
+from armhand.schemas.common import PositionTarget
 
-__all__ = ["ArmCommands"]
+__all__ = ["ArmOps"]
 
 
 def _build(kind, *args):
@@ -58,13 +68,10 @@ def _not_reserved(name: str) -> None:
         raise Refused("bad_request", f"{name} is reserved for the server's temporary targets; pick another name")
 
 
-class ArmCommands:
+class ArmOps(ArmMotions):
     def __init__(self, requests: ArmRequests, model: ArmModel, tracker: MotionTracker, mirror: VariableMirror,
-                 poller: ArmPoller, emit) -> None:
-        self.requests = requests
-        self.model = model
-        self.tracker = tracker
-        self.mirror = mirror
+                 robot: RV2A, poller: ArmPoller, emit: Callable[..., None]) -> None:
+        super().__init__(requests, model, tracker, mirror, robot)
         self.poller = poller
         self._emit = emit
 
@@ -74,36 +81,36 @@ class ArmCommands:
 
     # -- operation right, servo, stop, reset ----------------------------------------------------
 
-    async def cntl(self, command: msg.Cntl) -> dict:
+    async def cntl(self, command: msg.Cntl) -> msg.ControlReply:
         await self.requests.send([Control(command.on)], "cntl " + ("on" if command.on else "off"))
         self.model.control = command.on
-        return {"control": command.on}
+        return msg.ControlReply(control=command.on)
 
-    async def servo(self, command: msg.Servo) -> dict:
+    async def servo(self, command: msg.Servo) -> msg.ServoReply:
         was_moving = self.tracker.moving
         await self.requests.send([Servo(command.on)], "servo " + ("on" if command.on else "off"))
         if not command.on and was_moving:
             self.tracker.stop_requested("servo off: the brakes stopped it")
         self.model.servo = command.on
-        return {"servo": command.on}
+        return msg.ServoReply(servo=command.on)
 
-    async def stop(self, _command: msg.Stop) -> dict:
+    async def stop(self, _command: msg.Stop) -> msg.StopReply:
         was_moving = self.tracker.moving
         await self.requests.send([Stop()], "stop")
         self.tracker.stop_requested("stop")
-        return {"was_moving": was_moving}
+        return msg.StopReply(was_moving=was_moving)
 
-    async def reset(self, _command: msg.Reset) -> dict:
+    async def reset(self, _command: msg.Reset) -> msg.ResetReply:
         cleared = self.model.alarm
         await self.requests.send([ResetAlarm()], "reset")
         self.model.alarm = None
         if cleared is not None:
             self._emit("alarm_reset", f"alarm {cleared.no} reset", op="reset")
-        return {"cleared": None if cleared is None else cleared.no}
+        return msg.ResetReply(cleared=None if cleared is None else cleared.no)
 
     # -- variables ------------------------------------------------------------------------------
 
-    async def set_position(self, command: msg.SetPosition) -> dict:
+    async def set_position(self, command: msg.SetPosition) -> msg.PositionVariableReply:
         _not_reserved(command.name)
         if command.current:
             current = self.current_pose()
@@ -112,13 +119,13 @@ class ArmCommands:
             if current is not None:  # P_CURR as of the last joint report (2 decimals; exact when standing still)
                 self.mirror.positions[line.name] = current
             known = self.mirror.positions.get(line.name)
-            return {"name": line.name, "pose": None if known is None else known.xyzabc.tolist(),
-                    "flag": None if known is None else known.flag}
+            return msg.PositionVariableReply(name=line.name, pose=None if known is None else known.xyzabc.tolist(),
+                                             flag=None if known is None else known.flag)
         line = _build(SetPosition, command.name, literal_pose(command.target).tolist(), command.flag)
         await self.requests.send([line], f"set_position {command.name}")
-        return {"name": line.name, "pose": list(line.pose), "flag": line.flag1}
+        return msg.PositionVariableReply(name=line.name, pose=list(line.pose), flag=line.flag1)
 
-    async def set_joints(self, command: msg.SetJoints) -> dict:
+    async def set_joints(self, command: msg.SetJoints) -> msg.JointsVariableReply:
         _not_reserved(command.name)
         if command.current:
             line = _build(CopyJoints, command.name, "J_CURR")
@@ -126,43 +133,48 @@ class ArmCommands:
             await self.requests.send([line], f"set_joints {command.name}")
             if q is not None:
                 self.mirror.joints[line.name] = q
-            return {"name": line.name, "q": None if q is None else q.tolist()}
+            return msg.JointsVariableReply(name=line.name, q=None if q is None else q.tolist())
         line = _build(SetJoints, command.name, list(command.q))
         await self.requests.send([line], f"set_joints {command.name}")
-        return {"name": line.name, "q": list(line.q)}
+        return msg.JointsVariableReply(name=line.name, q=list(line.q))
 
     # -- frames and speed parameters ------------------------------------------------------------
 
-    async def frame(self, command: msg.Tool | msg.Base) -> dict:
-        kind = "tool" if isinstance(command, msg.Tool) else "base"
-        expression, xyzabc, setup = resolve_frame(command.target, kind, self.mirror, self.current_pose(),
+    async def tool(self, command: msg.Tool) -> msg.ToolReply:
+        return msg.ToolReply(tool=await self._frame(command.target, "tool"))
+
+    async def base(self, command: msg.Base) -> msg.BaseReply:
+        return msg.BaseReply(base=await self._frame(command.target, "base"))
+
+    async def _frame(self, target: PositionTarget, kind: str) -> list[float]:
+        expression, xyzabc, setup = resolve_frame(target, kind, self.mirror, self.current_pose(),
                                                   self.model.settings)
         line = _build(Tool if kind == "tool" else Base, expression)
         await self.requests.send([*setup, line], kind)
         vector = tuple(float(v) for v in xyzabc)
         self.model.update_settings(**{kind: vector})
-        return {kind: list(vector)}
+        return list(vector)
 
-    async def spd(self, command: msg.SpdCmd) -> dict:
+    async def spd(self, command: msg.SpdCmd) -> msg.SpdReply:
         await self.requests.send([_build(Speed, command.value)], "spd")
         self.model.update_settings(spd=float(command.value))
-        return {"spd": float(command.value)}
+        return msg.SpdReply(spd=float(command.value))
 
-    async def ovrd(self, command: msg.Ovrd) -> dict:
+    async def ovrd(self, command: msg.Ovrd) -> msg.OvrdReply:
         await self.requests.send([_build(Override, command.value)], "ovrd")
         self.model.update_settings(ovrd=int(command.value))
-        return {"ovrd": int(command.value)}
+        return msg.OvrdReply(ovrd=int(command.value))
 
-    async def jovrd(self, command: msg.Jovrd) -> dict:
+    async def jovrd(self, command: msg.Jovrd) -> msg.JovrdReply:
         await self.requests.send([_build(JointOverride, command.value)], "jovrd")
         self.model.update_settings(jovrd=int(command.value))
-        return {"jovrd": int(command.value)}
+        return msg.JovrdReply(jovrd=int(command.value))
 
-    async def accel(self, command: msg.Accel) -> dict:
+    async def accel(self, command: msg.Accel) -> msg.AccelReply:
         await self.requests.send([_build(Acceleration, command.acc, command.dec)], "accel")
         accel = (int(command.acc), int(command.acc if command.dec is None else command.dec))
         self.model.update_settings(accel=accel)
-        return {"accel": list(accel)}
+        return msg.AccelReply(accel=list(accel))
 
     # -- queries (each a fresh answer from the controller) --------------------------------------
 
@@ -196,11 +208,18 @@ class ArmCommands:
         self.poller.apply_joints(answer)
         return msg.JointsReply(q=[float(v) for v in answer.result.q])  # type: ignore[union-attr]
 
-    async def wait_stop(self, command: msg.WaitStop) -> dict:
+    async def get_alarm(self, _command: msg.GetAlarm) -> msg.AlarmReply:
+        report = (await self.requests.query(QueryAlarm(), "get_alarm")).result
+        if not isinstance(report, AlarmReport) or report.no is None:  # none pending
+            return msg.AlarmReply(alarm=None)
+        text = await self.requests.line.error_text(report.no)  # ERRORMES, asked once per number
+        return msg.AlarmReply(alarm=alarm_of(report, text))
+
+    async def wait_stop(self, command: msg.WaitStop) -> msg.WaitStopReply:
         self.requests.require_link("wait_stop")
         duration = None
         if self.tracker.moving:
             await self.requests.wait_idle(command.timeout_s, "wait_stop")
             duration = self.tracker.last_duration_s
         q = None if self.model.q is None else self.model.q.tolist()
-        return {"stopped": True, "q": q, "duration_s": duration}
+        return msg.WaitStopReply(stopped=True, q=q, duration_s=duration)

@@ -1,7 +1,7 @@
 """What an SSC-32 does with a command: servo pulse ramps in time, and the reply bytes.
 
 Sans-I/O: every call takes `now` (seconds, any monotonic clock), so tests can drive it
-with made-up times and the pty front end (`simulator.py`) passes the loop's clock.
+with made-up times and the pty front end (`ssc32_simulator`) passes the loop's clock.
 
 Behaviour modelled (the SSC-32's documented command set):
 - A group move starts every servo in it at once and ends them together. Its duration is
@@ -27,7 +27,7 @@ from collections import deque
 from collections.abc import Mapping
 from dataclasses import dataclass
 
-from armhand.hand.simulator_parser import (
+from armhand.hand.simulator.parser import (
     SimCommand,
     SimGroupMove,
     SimQueryMoving,

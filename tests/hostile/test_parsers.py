@@ -42,7 +42,7 @@ from armhand.arm.simulator.melfa_syntax import (
     parse_statement,
 )
 from armhand.hand import protocol as ssc
-from armhand.hand.simulator_parser import Ssc32LineReader, parse_line
+from armhand.hand.simulator.parser import Ssc32LineReader, parse_line
 from tests.hostile.hostile_settings import TIMEOUT_S, bounded, hostile
 
 pytestmark = pytest.mark.timeout(TIMEOUT_S)

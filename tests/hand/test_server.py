@@ -95,10 +95,10 @@ async def test_clamp_moves_to_the_range_end_and_reports_it(tmp_path, zenoh_endpo
         q = np.full((4, 5), NAN)
         q[1, 3] = 0.0  # little finger q2 at 0 deg needs 2800 us
         reply = await cell.client.hand.move(q, ms=100, clamp=True)
-        (clamped,) = reply["clamped"]
+        (clamped,) = reply.clamped
         lo, _ = CAL.usable_range(4, 2)
-        assert (clamped["finger"], clamped["joint"], clamped["asked"]) == (4, 2, 0.0)
-        assert clamped["used"] == pytest.approx(lo)
+        assert (clamped.finger, clamped.joint, clamped.asked) == (4, 2, 0.0)
+        assert clamped.used == pytest.approx(lo)
         await cell.client.hand.wait_stop(timeout_s=5)
         assert cell.sim.pulse(CAL.channel_of(4, 2)) == pytest.approx(CAL.joint(4, 2).angle_to_pulse(lo), abs=1)
 

@@ -147,7 +147,7 @@ async def test_controller_refusals_say_what_to_do(tmp_path, zenoh_endpoint):
         errors = cell.events_of("error")
         assert [e["data"]["no"] for e in errors] == [6020, 5630]
         state = await arm.get_state()
-        assert state == {"ok": True, "servo": True, "stopped": True, "control": True}
+        assert state.to_dict() == {"ok": True, "servo": True, "stopped": True, "control": True}
 
 
 async def test_mvs_from_the_wrist_singularity_is_refused_before_the_wire(tmp_path, zenoh_endpoint):
@@ -167,8 +167,8 @@ async def test_a_long_mvs_path_is_followed_in_a_worker_and_refused_before_the_wi
     points, more than the server follows on its event loop (the short ones above are)."""
     import numpy as np
 
-    from armhand.arm.arm_targets import PoseTarget
-    from armhand.arm.arm_validation import INLINE_GRID_POINTS, MotionCheck
+    from armhand.arm.server.targets import PoseTarget
+    from armhand.arm.server.validation import INLINE_GRID_POINTS, MotionCheck
 
     async with arm_cell(tmp_path, zenoh_endpoint) as cell:
         await cell.ready()

@@ -18,10 +18,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from armhand.arm.arm_model import ArmModel, ArmSettings
-from armhand.arm.arm_motion_tracker import MotionTracker
-from armhand.arm.arm_requests import ArmRequests
-from armhand.arm.arm_targets import (
+from armhand.arm.protocol import ArcMove, Command, Move, MoveLinear, Stop
+from armhand.arm.server.model import ArmModel, ArmSettings
+from armhand.arm.server.motion_tracker import MotionTracker
+from armhand.arm.server.requests import ArmRequests
+from armhand.arm.server.targets import (
     TEMPORARY_POSITIONS,
     KnownPose,
     VariableMirror,
@@ -29,17 +30,15 @@ from armhand.arm.arm_targets import (
     resolve_pose,
     resolve_relative,
 )
-from armhand.arm.arm_validation import INLINE_GRID_POINTS, MotionCheck, MotionPlan
-from armhand.arm.protocol import ArcMove, Command, Move, MoveLinear, Stop
+from armhand.arm.server.validation import INLINE_GRID_POINTS, MotionCheck, MotionPlan
 from armhand.kinematics import RV2A, matrix_to_xyzabc
 from armhand.runtime import Refused
 from armhand.runtime.sync_start import check_start_at
 from armhand.schemas import arm as msg
 from armhand.schemas.arm import WAIT_MODE_LIMIT_S
 
-__all__ = ["WAIT_MODE_LIMIT_S", "ArmMotions"]
+__all__ = ["ArmMotions"]
 
-# The longest a move in mode 'wait' waits for the running one; clients wait a little longer.
 # A STOP decelerates in the ACCEL ramp time (at most 4 s at ACCEL 1); then a poll cycle sees it.
 _STOP_MARGIN_S = 2.0
 
@@ -55,6 +54,8 @@ class PreparedMove:
 
 
 class ArmMotions:
+    """The motion ops, one path for all of them (the skeleton dispatches by op name)."""
+
     def __init__(self, requests: ArmRequests, model: ArmModel, tracker: MotionTracker, mirror: VariableMirror,
                  robot: RV2A) -> None:
         self.requests = requests
@@ -65,7 +66,7 @@ class ArmMotions:
         self._gate = asyncio.Lock()
 
     async def move(self, command: msg.ArmMotion) -> msg.MoveReply:
-        op = type(command).__struct_config__.tag
+        op = type(command).op_name()
         mode = command.mode
         check_start_at(_start_at(command))
         self.requests.require_link(op)
@@ -90,6 +91,8 @@ class ArmMotions:
                     await self._stop_for(op)
                     waited = True
                 return await self._send(command, op, prepared, recheck=waited)
+
+    mov = mvs = mvj = mvt = mvr = mvr2 = mvr3 = mvc = move
 
     def _busy(self, op: str) -> Refused:
         running = self.tracker.current

@@ -9,12 +9,12 @@ from __future__ import annotations
 import asyncio
 from collections.abc import Sequence
 
-from armhand.arm.arm_line import Answer, ControllerLine, GarbledAnswer
-from armhand.arm.arm_model import ArmModel
-from armhand.arm.arm_motion_tracker import MotionTracker
-from armhand.arm.arm_refusals import controller_refusal, line_failure
-from armhand.arm.arm_targets import VariableMirror
 from armhand.arm.protocol import Command
+from armhand.arm.server.line import Answer, ControllerLine, GarbledAnswer
+from armhand.arm.server.model import ArmModel
+from armhand.arm.server.motion_tracker import MotionTracker
+from armhand.arm.server.refusals import controller_refusal, line_failure
+from armhand.arm.server.targets import VariableMirror
 from armhand.runtime import Refused
 from armhand.runtime.device_link import NotConnected
 from armhand.runtime.serial_link import SerialTimeout
