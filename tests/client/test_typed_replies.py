@@ -112,6 +112,7 @@ async def test_every_hand_op_answers_with_its_reply_struct(tmp_path, zenoh_endpo
         ask.check("move", await hand.move(q, ms=100))  # numpy, NaN and all
         await hand.wait_stop(timeout_s=5)
         await ask("move_pulses", pw={"15": 1500}, ms=100)
+        await hand.wait_stop(timeout_s=5)  # `home` (no argument) below is a move: refused busy while one runs
         await ask.lease_round(cell.client, "typed-replies")
         await ask.every_op_without_arguments()
         state = await hand.get_state()

@@ -25,7 +25,7 @@ def test_demo_picks_and_places_and_leaves_a_recording(tmp_path):
         env=env,
     )
     assert result.returncode == 0, result.stdout + result.stderr
-    assert "'pick-and-place cube': done, 8 steps" in result.stdout
+    assert "'pick-and-place cube': done, 9 steps" in result.stdout
     assert f"open it with: uv run rerun {save}" in result.stdout
     recording = Recording(save)
     assert {paths.ARM_JOINTS, paths.HAND_JOINTS, paths.TOOL_PATH, paths.COORD_STEP} <= recording.entities

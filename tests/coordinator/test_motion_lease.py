@@ -26,6 +26,8 @@ async def _ready(cell: SimulatedCellHarness) -> None:
     await arm.cntl(True)
     await arm.servo(True)
     await arm.jovrd(15)  # slow: a FAR leg takes seconds, long enough to lose the holder mid-move
+    await cell.client.hand.home()  # the simulated SSC-32 starts as just powered up
+    await cell.client.hand.wait_stop()
 
 
 async def _hand_poses(cell: SimulatedCellHarness) -> list[list[list[float | None]]]:

@@ -57,8 +57,10 @@ def test_pick_and_place_plans_every_step_and_synchronises_the_grasp():
     sequence = pick_and_place(CELL, "cube")
     steps = Planner(CELL, tracker).plan(sequence, START, LO, HI)
     names = [s.name for s in steps]
-    assert names == ["tool = palm", "approach", "grasp", "lift", "transfer", "place", "release", "retreat"]
-    grasp = steps[2]
+    assert names == ["home the hand", "tool = palm", "approach", "grasp", "lift", "transfer", "place", "release",
+                     "retreat"]
+    assert steps[0].hand == {"op": "home"} and steps[0].arm is None
+    grasp = steps[names.index("grasp")]
     assert grasp.sync and grasp.arm["op"] == "mvs" and grasp.hand["op"] == "move"
     assert grasp.arm_seconds > 0 and grasp.hand_ms == round(grasp.arm_seconds * 1000)
     # The grasp target is the palm at the shape's grasp offset from the object, in the world.

@@ -242,3 +242,49 @@ def test_bad_files_fail_at_load_naming_the_entry(tmp_path):
     path.write_text("not = [toml")
     with pytest.raises(CalibrationError, match="TOML"):
         load_calibration(path)
+
+
+def _packaged_text() -> str:
+    from importlib import resources
+
+    return resources.files("armhand.hand").joinpath("data/talos_hand.toml").read_text()
+
+
+def test_home_is_the_open_hand_of_the_packaged_file(hand):
+    expected = matrix(fill=0.0)
+    expected[1, 3] = 35.0  # the little finger's q2 cannot reach 0
+    np.testing.assert_array_equal(hand.home_deg, expected)
+    assert hand.check_joints(hand.home_deg).ok and len(hand.check_joints(hand.home_deg).pulses) == 16
+    assert not hand.home_deg.flags.writeable
+
+
+def test_without_home_it_is_the_open_hand_within_the_usable_ranges(tmp_path):
+    text = _packaged_text()
+    start = text.index("\n[home]\n") + 1
+    path = tmp_path / "no_home.toml"
+    path.write_text(text[:start] + text[text.index("# One entry per actuated joint"):])
+    custom = load_calibration(path)
+    lo, _ = custom.usable_range(4, 2)
+    expected = matrix(fill=0.0)
+    expected[1, 3] = lo
+    np.testing.assert_allclose(custom.home_deg, expected)
+    assert custom.check_joints(custom.home_deg).ok
+
+
+@pytest.mark.parametrize(
+    ("home", "match"),
+    [
+        ("q = [[0, 0, 0, 0, 0], [0, 0, 0, 0, 0], [0, 0, 0, 0, 0], [0, 0, 0, 0, 0]]", r"finger 4 \(little\) q2: 0 deg"),
+        ("q = [[0, 0, 0, 0, 0], [0, 0, 0, 35, nan], [0, 0, 0, 0, 0], [0, 0, 0, 0, 0]]", r"give finger 5 \(thumb\) q2"),
+        ("q = [[0, 0, 0, 0, 0]]", r"\[home\] q: .*shape"),
+        ("where = 1", r"\[home\] needs q"),
+    ],
+)
+def test_a_bad_home_fails_at_load(tmp_path, home, match):
+    text = _packaged_text()
+    start = text.index("\n[home]\n") + 1
+    end = text.index("# One entry per actuated joint")
+    path = tmp_path / "bad_home.toml"
+    path.write_text(text[:start] + "[home]\n" + home + "\n\n" + text[end:])
+    with pytest.raises(CalibrationError, match=match):
+        load_calibration(path)

@@ -32,7 +32,8 @@ ARM_VALID = {
 }  # fmt: skip
 HAND_VALID = {
     "move": {"q": HAND_Q, "ms": 500, "clamp": True, "mode": "wait"},
-    "move_pulses": {"pw": {"7": 1500, "31": 1400}, "ms": 100}, "stop": {}, "wait_stop": {"timeout_s": 1.0},
+    "move_pulses": {"pw": {"7": 1500, "31": 1400}, "ms": 100}, "home": {"mode": "now"}, "stop": {},
+    "wait_stop": {"timeout_s": 1.0},
     "get_state": {}, "limits": {}, "acquire": {"client": "me"}, "release": {"client": "me"},
 }  # fmt: skip
 COORD_VALID = {

@@ -103,6 +103,8 @@ async def test_identities_through_server_processes(tmp_path):
         await arm.cntl(True)
         await arm.servo(True)
         await arm.jovrd(15)  # slow legs: seconds per move, time to attack and to kill mid-move
+        await alice.hand.home()  # the simulated SSC-32 starts as just powered up
+        await alice.hand.wait_stop()
 
         # The coordinator runs under its identity while a second session names its client id.
         accepted = await anonymous.coord.run(sequence=sequence("as coordinator", 2))

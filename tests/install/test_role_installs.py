@@ -10,6 +10,7 @@ from pathlib import Path
 
 import pytest
 
+from armhand.client.cli.registry import COMMANDS
 from tests.install import roles
 
 HERE = Path(__file__).resolve().parent
@@ -26,9 +27,8 @@ EXPECTED_DISTRIBUTIONS = {
     "one-machine": _BASE | {"armhand-arm", "armhand-hand", "armhand-kinematics", "armhand-kinservice",
                             "armhand-coordinator", "armhand-cell"},
 }
-ALL_COMMANDS = ("demo", "up", "sim cr1", "sim ssc32", "sim vision", "serve arm", "serve hand", "serve kin",
-                "serve coord", "arm", "hand", "coord", "kin", "state", "monitor", "record", "urdf", "router",
-                "bench", "schema")  # fmt: skip
+# Every registered command; each role venv's `armhand --help` must list exactly these.
+ALL_COMMANDS = tuple(command.name for command in COMMANDS)
 
 
 def _probe(venv: Path, *args: str, timeout: float = 600) -> dict:

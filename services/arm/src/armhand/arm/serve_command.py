@@ -7,7 +7,10 @@ import asyncio
 import sys
 
 from armhand.arm.server import ArmServer
+from armhand.arm.server.envelope_guard import use_envelope
 from armhand.arm.server.line import DEFAULT_ANSWER_MARGIN_S, DEFAULT_MOVE_GAP_S
+from armhand.kinematics.envelope import read_envelope
+from armhand.kinematics.motion import timed_arm
 from armhand.runtime import Node, run_service
 from armhand.runtime.serial_link import LineFraming
 from armhand.runtime.zenoh_config import (
@@ -25,7 +28,15 @@ liveliness P/alive/arm.
 The port is a serial device (/dev/ttyUSB0) or a simulator's pseudo-terminal
 (`armhand sim cr1 --link /tmp/cr1`). The controller must be in MODE AUTO (Ext.).
 Settings may also come from the [arm] table of --config (keys: port, baud, framing,
-state_hz, move_gap_ms, answer_margin_ms, require_identity); flags win.
+state_hz, move_gap_ms, answer_margin_ms, envelope, timing, require_identity); flags win.
+
+Every move's path is checked against the cell's safety envelope (keep-out volumes and a
+workspace box, --envelope; default: the packaged envelope.toml with a table at z = 0 and a
+camera stand) before any byte goes out, with the arm's links and the hand's palm and
+fingers at the posture the hand server reports (P/hand/state) and the one a running hand
+move goes to; when the hand's posture is not known, the open and the fully flexed hands
+are checked too. A move that would enter a volume is refused out_of_range, naming the
+volume, the body and where on the path.
 
 The state is polled with DSTATE every cycle and JPOSF while the arm moves (once a second
 when it stands still), as fast as the line allows: at 9600 8E2 the line carries about 30
@@ -44,6 +55,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--answer-margin-ms", type=float,
                         help=f"time the controller may take beyond the wire time before an answer counts as "
                              f"missing (default {DEFAULT_ANSWER_MARGIN_S * 1000:.0f})")
+    parser.add_argument("--envelope", metavar="FILE",
+                        help="the cell's safety envelope, TOML (default: the packaged envelope.toml; copy it and "
+                             "describe your cell)")
+    parser.add_argument("--timing", metavar="FILE",
+                        help="the arm's motion timing overlay from `armhand calibrate arm-timing` (default: nominal)")
     add_require_identity_argument(parser, "arm")
 
 
@@ -63,13 +79,17 @@ def run(args: argparse.Namespace) -> int:
         move_gap_s = float(_setting(args, settings, "move_gap_ms", DEFAULT_MOVE_GAP_S * 1000)) / 1000
         margin_s = float(_setting(args, settings, "answer_margin_ms", DEFAULT_ANSWER_MARGIN_S * 1000)) / 1000
         require_identity = require_identity_from_args(args, settings)
+        envelope = read_envelope(_setting(args, settings, "envelope", None))
+        robot = timed_arm(_setting(args, settings, "timing", None))
     except (OSError, ValueError) as error:
         print(f"armhand serve arm: {error}", file=sys.stderr)
         return 2
 
     async def main(node: Node, stop: asyncio.Event) -> None:
         server = ArmServer(node, port, baud=baud, framing=framing, state_hz=state_hz,
-                           move_gap_s=move_gap_s, answer_margin_s=margin_s, require_identity=require_identity)
+                           move_gap_s=move_gap_s, answer_margin_s=margin_s, require_identity=require_identity,
+                           robot=robot)
+        use_envelope(server, envelope)
         await server.run(stop)
 
     return run_service(args, "arm", main)

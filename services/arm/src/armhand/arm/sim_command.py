@@ -16,6 +16,7 @@ import sys
 
 from armhand.arm.simulator.controller import INITIAL_Q
 from armhand.arm.simulator.cr1_simulator import CR1_FRAMING, CR1Simulator
+from armhand.kinematics.motion import timed_arm
 from armhand.runtime import logs
 from armhand.runtime.simulator_process import FAULTS_HELP, run_simulator
 
@@ -28,7 +29,10 @@ DESCRIPTION = (
     "(or at --link). Moves run in real time from the kinematics' motion model; answers leave\n"
     "at the configured baud rate and framing (9600 8E2: 800 characters/s), like the real line.\n"
     "Starts with CNTL off, servo off, q = 0,0,90,0,0,0, SPD 3500, OVRD 100, JOVRD 100,\n"
-    "ACCEL 100,100, TOOL and BASE from the arm description."
+    "ACCEL 100,100, TOOL and BASE from the arm description.\n\n"
+    "--timing FILE gives the simulated arm a timing of its own (a timing overlay: joint top\n"
+    "speeds, ramp times at ACCEL 100, settling; see `armhand calibrate arm-timing`), so a\n"
+    "calibration can be tried against values it is not told. Default: the nominal timing."
 )
 
 
@@ -62,15 +66,18 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--speed-factor", type=_positive, default=1.0, metavar="X",
                         help="run the simulated clock X times faster than real time (moves only; "
                              "the line keeps its baud rate). Default 1: real time")
+    parser.add_argument("--timing", metavar="FILE",
+                        help="the simulated arm's own motion timing, a timing overlay TOML (default: nominal)")
     parser.add_argument("--faults", action="store_true", help=FAULTS_HELP)
 
 
 def run(args: argparse.Namespace) -> int:
     logs.configure(getattr(args, "log_level", "info"))
     try:
+        robot = timed_arm(args.timing) if getattr(args, "timing", None) else None
         simulator = CR1Simulator(baud=args.baud, framing=args.framing, link_path=args.link,
-                                 speed_factor=args.speed_factor, initial_q=args.initial_joints)
-    except ValueError as exc:
+                                 speed_factor=args.speed_factor, initial_q=args.initial_joints, robot=robot)
+    except (OSError, ValueError) as exc:
         print(f"armhand sim cr1: {exc}", file=sys.stderr)
         return 2
     return run_simulator(simulator, "cr1", fault_console=args.faults)

@@ -3,8 +3,9 @@
 Every step's named pose, hand shape and vision target becomes a plain device command; the
 arm's path is followed through the motion model from the joints the arm will have at that
 step (so reachability, joint limits and durations are known up front); hand matrices are
-checked against the usable ranges the hand server reports. Any problem refuses the whole
-sequence, naming the step."""
+checked against the usable ranges the hand server reports; every step's path goes
+against the cell's safety envelope with the hand before and after the step
+(envelope_steps). Any problem refuses the whole sequence, naming the step."""
 
 from __future__ import annotations
 
@@ -16,24 +17,30 @@ import msgspec
 import numpy as np
 
 from armhand.coordinator.cell_config import CellConfig, CellConfigError
+from armhand.coordinator.envelope_steps import StepEnvelope
 from armhand.coordinator.vision import VisionTracker
 from armhand.kinematics import RV2A, OutOfRangeError, UnreachableError, as_transform, matrix_to_xyzabc, xyzabc_to_matrix
+from armhand.kinematics.envelope import Envelope
 from armhand.kinematics.motion import MotionParams, plan, track_joints
 from armhand.runtime import Refused
 from armhand.schemas.coord import Sequence, Step
 
 MOTION_OPS = {"mov", "mvs", "mvj", "mvt", "mvr", "mvr2", "mvr3", "mvc"}
+# The hand ops that take a duration (`home` moves without one).
+_TIMED_HAND_OPS = ("move", "move_pulses")
 PATH_SAMPLES = 50
 
 
 @dataclass
 class ArmStart:
-    """What the plan starts from: the arm's state when the sequence is run."""
+    """What the plan starts from: the arm's state when the sequence is run, and the hand's
+    posture (4x5, NaN = no known position; None: no fresh state from a connected hand)."""
 
     q: np.ndarray
     tool: Any = None
     base: Any = None
     params: MotionParams = field(default_factory=MotionParams)
+    hand: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
@@ -53,22 +60,28 @@ class PlannedStep:
         return max(self.arm_seconds, hand_s) + self.settle_ms / 1000.0
 
 
+def _label(index: int, step: Step) -> str:
+    return f"step {index + 1}" + (f" ({step.name})" if step.name else "")
+
+
 def _step_error(index: int, step: Step, code: str, reason: str) -> Refused:
-    label = f"step {index + 1}" + (f" ({step.name})" if step.name else "")
-    return Refused(code, f"{label}: {reason}; nothing was moved")
+    return Refused(code, f"{_label(index, step)}: {reason}; nothing was moved")
 
 
 class Planner:
-    def __init__(self, cell: CellConfig, vision: VisionTracker, robot: RV2A | None = None) -> None:
+    def __init__(self, cell: CellConfig, vision: VisionTracker, robot: RV2A | None = None,
+                 envelope: Envelope | None = None) -> None:
         self.cell = cell
         self.vision = vision
         self.robot = robot or RV2A()
+        self.envelope = envelope if envelope is not None else Envelope.from_file()
 
     def plan(
         self, sequence: Sequence, start: ArmStart, hand_lo: np.ndarray | None, hand_hi: np.ndarray | None
     ) -> list[PlannedStep]:
         q, tool, base, params = np.array(start.q, dtype=float), start.tool, start.base, start.params
         planned = []
+        envelope = StepEnvelope(self.envelope, start.hand, hand_lo, hand_hi)
         # Detections are judged fresh as of the moment planning begins: following the earlier
         # steps' paths takes time that must not age the later steps' targets.
         seen_at = time.time()
@@ -81,11 +94,15 @@ class Planner:
             except Refused as error:
                 raise _step_error(index, step, error.code, error.message) from None
             seconds = 0.0
+            path = q[None]
+            moves = hand is not None
             if arm is not None:
                 op = arm["op"]
                 if op in MOTION_OPS:
+                    moves = True
                     try:
-                        seconds, q = self._follow(op, arm, q, tool, base, params)
+                        seconds, path = self._follow(op, arm, q, tool, base, params)
+                        q = path[-1]
                     except UnreachableError as error:
                         raise _step_error(index, step, "unreachable", str(error)) from None
                     except OutOfRangeError as error:
@@ -98,9 +115,14 @@ class Planner:
                     base = _frame(arm["target"], "P_NBASE")
                 elif op in ("spd", "ovrd", "jovrd", "accel"):
                     params = _with_setting(params, arm)
+            if moves:
+                what = arm["op"] if arm is not None and arm["op"] in MOTION_OPS else "the hand's move"
+                refused = envelope.step(_label(index, step), what, path, hand, base)
+                if refused is not None:
+                    raise _step_error(index, step, "out_of_range", refused)
             sync = step.sync if step.sync is not None else (arm is not None and hand is not None)
             hand_ms = None
-            if hand is not None:
+            if hand is not None and hand["op"] in _TIMED_HAND_OPS:
                 hand_ms = hand.get("ms")
                 if hand_ms is None:
                     hand_ms = round(seconds * 1000) if sync and seconds > 0 else 1000
@@ -152,7 +174,9 @@ class Planner:
     def _follow(
         self, op: str, arm: dict, q: np.ndarray, tool: Any, base: Any, params: MotionParams
     ) -> tuple[float, np.ndarray]:
-        """Duration of the move and the joints it ends at; raises if it cannot be made."""
+        """Duration of the move and the joints it goes through ((K, 6), the last where it
+        ends: a joint move's two ends, or samples of a Cartesian path); raises if it cannot
+        be made."""
         target = arm["target"]
         if isinstance(target, str) or (
             op in ("mvr", "mvr2", "mvr3", "mvc") and any(isinstance(t, str) for t in target)
@@ -165,14 +189,14 @@ class Planner:
             target = np.asarray(target, dtype=float)
         motion = plan(op, q, target, params, self.robot, tool, base, arm.get("flag"))
         if op in ("mov", "mvj"):
-            return motion.duration, motion.sample(motion.duration)
+            return motion.duration, np.stack([q, motion.sample(motion.duration)])
         t = np.linspace(0.0, motion.duration, PATH_SAMPLES)
         track = track_joints(motion, t, q, self.robot, tool, base)
         if track.first_invalid is not None:
             raise UnreachableError(
                 f"the {op} path leaves the workspace or a joint limit {t[track.first_invalid]:.2f} s into the move"
             )
-        return motion.duration, track.q[-1]
+        return motion.duration, track.q
 
 
 def _frame(target: Any, reset_name: str) -> Any:

@@ -16,6 +16,7 @@ from typing import Any
 from armhand.coordinator.planning import MOTION_OPS, PlannedStep
 from armhand.runtime import Node, NoService, Refused, RequestTimeout
 from armhand.schemas import decode_plain, encode
+from armhand.schemas.hand import HAND
 
 # How far ahead a synchronised start is set: enough for the arm server to finish an
 # in-flight JPOSF poll (~112 ms at 9600 baud) and write the move's pose variable (~70 ms).
@@ -25,7 +26,9 @@ WAIT_MARGIN_S = 10.0
 # that if the coordinator dies (its token goes: P/lease/<identity>/coordinator, or
 # P/lease/coordinator without an identity) both servers stop.
 LEASE_CLIENT = "coordinator"
-_HAND_MOTION_OPS = ("move", "move_pulses")
+# The hand's ops that move it (the contract says which, `home` among them): each goes under
+# the coordinator's lease and is waited for before the next step.
+_HAND_MOTION_OPS = tuple(kind.op_name() for kind in HAND.motions)
 
 
 class Aborted(Exception):

@@ -82,13 +82,16 @@ def _in_world(place: tuple[float, ...], offset: list[float] | tuple[float, ...])
 
 def pick_and_place(cell: CellConfig, label: str, *, camera: str | None = None, shape: str | None = None,
                    place: tuple[float, ...] | None = None, name: str | None = None) -> Sequence:
-    """Approach, grasp (the hand closes while the arm descends, synchronised), lift,
-    transfer, place, release, retreat: the object seen by vision, put at `place`."""
+    """Home the hand, approach, grasp (the hand closes while the arm descends, synchronised),
+    lift, transfer, place, release, retreat: the object seen by vision, put at `place`.
+
+    The hand is homed first: after power-up its servos have no known position and a timed
+    hand move is refused until they have one."""
     shape = shape or cell.pick_shape
     place = place or cell.place
     grasp = cell.grasp_offset(shape)
     above = _raised(grasp, cell.approach_mm)
-    builder = SequenceBuilder(name or f"pick-and-place {label}")
+    builder = SequenceBuilder(name or f"pick-and-place {label}").step(name="home the hand", hand={"op": "home"})
     if cell.tool is not None:
         builder.step(name="tool = palm", arm={"op": "tool", "target": list(cell.tool)})
     seen = {"label": label, **({"camera": camera} if camera else {})}

@@ -10,6 +10,8 @@ from pathlib import Path
 from armhand.coordinator.cell_config import CellConfigError, load_cell_config
 from armhand.coordinator.service import Coordinator
 from armhand.kinematics import warmup
+from armhand.kinematics.envelope import read_envelope
+from armhand.kinematics.motion import timed_arm
 from armhand.runtime import Node, run_service
 from armhand.runtime.zenoh_config import identity_from_args, settings_from_args
 
@@ -20,6 +22,12 @@ offsets and camera extrinsics come from the cell file (--cell; default: the pack
 cell.toml). Stored sequences: `pick` / `pick:<label>` (pick-and-place of what vision sees)
 and every .toml/.json in --sequences DIR (by file name).
 
+Before step 1 moves, every step's path is checked against the cell's safety envelope
+(--envelope; default: the packaged envelope.toml; give the arm server the same file), with
+the hand in its postures before and after the step; a step that would bring a body into a
+keep-out volume or out of the workspace refuses the whole sequence, naming the step.
+Settings may also come from the [coord] table of --config (keys: cell, sequences, envelope, timing).
+
 The coordinator acts under its own identity: --identity, else the user name or certificate
 CN of its Zenoh config; with one, its arm and hand commands go to P/<device>/cmd/as/<identity>
 and its lease token is P/lease/<identity>/coordinator."""
@@ -28,6 +36,10 @@ and its lease token is P/lease/<identity>/coordinator."""
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--cell", help="cell description TOML (default: packaged cell.toml)")
     parser.add_argument("--sequences", type=Path, metavar="DIR", help="folder of stored sequences (.toml/.json)")
+    parser.add_argument("--envelope", metavar="FILE",
+                        help="the cell's safety envelope, TOML (default: the packaged envelope.toml)")
+    parser.add_argument("--timing", metavar="FILE",
+                        help="the arm's motion timing overlay from `armhand calibrate arm-timing` (default: nominal)")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -35,6 +47,8 @@ def run(args: argparse.Namespace) -> int:
     try:
         cell = load_cell_config(args.cell or settings.get("cell"))
         identity = identity_from_args(args)
+        envelope = read_envelope(args.envelope or settings.get("envelope"))
+        robot = timed_arm(args.timing or settings.get("timing"))
     except (OSError, ValueError, CellConfigError) as error:
         print(f"armhand serve coord: {error}", file=sys.stderr)
         return 2
@@ -43,9 +57,10 @@ def run(args: argparse.Namespace) -> int:
     # otherwise load the kinematics kernels (~0.6 s, more on a loaded machine) on the loop,
     # in the middle of judging how fresh a detection is; alive means ready to plan.
     warmup()
+    envelope.warm()
 
     async def main(node: Node, stop: asyncio.Event) -> None:
         node.log.info("identity", identity=identity)
-        await Coordinator(node, cell, sequences, identity=identity).run(stop)
+        await Coordinator(node, cell, sequences, identity=identity, envelope=envelope, robot=robot).run(stop)
 
     return run_service(args, "coord", main)

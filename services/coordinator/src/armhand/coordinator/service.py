@@ -17,33 +17,44 @@ from typing import Any
 import numpy as np
 
 from armhand.coordinator.cell_config import CellConfig
+from armhand.coordinator.hand_positioning import check_hand_positioned, unpositioned_servos
 from armhand.coordinator.planning import ArmStart, PlannedStep, Planner
 from armhand.coordinator.runner import Aborted, Runner
 from armhand.coordinator.sequences import SequenceError, load_sequence, pick_and_place
 from armhand.coordinator.vision import VisionTracker
+from armhand.kinematics import RV2A
+from armhand.kinematics.envelope import Envelope
 from armhand.kinematics.motion import MotionParams
 from armhand.runtime import Node, NoService, Refused, RequestTimeout
-from armhand.schemas import decode_plain, encode, ops_of
+from armhand.schemas import BadRequest, decode, decode_plain, encode, ops_of
 from armhand.schemas.coord import COORD_COMMANDS, CoordCommand, CoordState, CoordStatusReply, CoordStop, Run, Sequence
 from armhand.schemas.events import Event
+from armhand.schemas.hand import HandState
 
 STATE_PERIOD_S = 0.2
+# A hand state older than this no longer says where the fingers are (the hand server
+# publishes one every poll cycle, 5 to 100 times a second).
+HAND_STATE_STALE_S = 2.0
 DEVICES = ("arm", "hand")
 
 
 class Coordinator:
+    """`envelope`: the cell's safety envelope every sequence is checked against (default: the
+    packaged one); `robot`: the arm whose motion timing plans use (default: the packaged RV-2A)."""
+
     def __init__(self, node: Node, cell: CellConfig, sequences_dir: Path | None = None, *,
-                 identity: str | None = None) -> None:
+                 identity: str | None = None, envelope: Envelope | None = None, robot: RV2A | None = None) -> None:
         self.node = node
         self.keys = node.keys
         self.cell = cell
         self.sequences_dir = sequences_dir
         self.vision = VisionTracker(cell)
-        self.planner = Planner(cell, self.vision)
+        self.planner = Planner(cell, self.vision, robot, envelope=envelope)
         self.runner = Runner(node, self._progress, identity)
         self.state = CoordState()
         self.alive: set[str] = set()
         self.arm_state: dict[str, Any] | None = None
+        self._hand_state: tuple[float, bytes] | None = None  # (time.monotonic(), payload)
         self._task: asyncio.Task | None = None
         self._plan: list[PlannedStep] = []
         self._started = 0.0
@@ -54,6 +65,7 @@ class Coordinator:
         node, keys = self.node, self.keys
         node.subscribe(keys.vision_objects("*"), self.vision.on_objects)
         node.subscribe(keys.arm_state, self._on_arm_state)
+        node.subscribe(keys.hand_state, self._on_hand_state)
         node.subscribe(keys.arm_event, self._on_device_event)
         node.subscribe(keys.hand_event, self._on_device_event)
         node.watch_alive(keys.alive("*"), self._on_alive)
@@ -76,6 +88,21 @@ class Coordinator:
 
     def _on_arm_state(self, _key: str, payload: bytes) -> None:
         self.arm_state = decode_plain(payload)
+
+    def _on_hand_state(self, _key: str, payload: bytes) -> None:
+        # Kept undecoded: states arrive up to 100 times a second, a plan reads one.
+        self._hand_state = (time.monotonic(), payload)
+
+    def _hand_posture(self) -> np.ndarray | None:
+        """The hand's joints as its latest state reports them (NaN: no known position), or
+        None without a fresh state from a connected hand."""
+        if self._hand_state is None or time.monotonic() - self._hand_state[0] > HAND_STATE_STALE_S:
+            return None
+        try:
+            state = decode(self._hand_state[1], HandState)
+        except BadRequest:
+            return None
+        return np.array(state.q, dtype=float) if state.connected else None
 
     def _on_alive(self, key: str, alive: bool) -> None:
         service = key.rsplit("/", 1)[-1]
@@ -148,6 +175,7 @@ class Coordinator:
             if step.vision is not None:
                 await self.vision.wait_fresh(step.vision.label, step.vision.camera)
         steps = self.planner.plan(sequence, start, lo, hi)
+        check_hand_positioned(steps, await unpositioned_servos(self.node, self.runner.cmd_keys["hand"]))
         try:
             await self.runner.acquire_lease()
         except Aborted as error:
@@ -175,7 +203,7 @@ class Coordinator:
         acc, dec = (s.get("accel") or [100, 100])[:2]
         spd = s.get("spd") or MotionParams().spd
         params = MotionParams(spd=spd, ovrd=s.get("ovrd", 100), jovrd=s.get("jovrd", 100), acc=acc, dec=dec)
-        return ArmStart(q=q, tool=tool, base=base, params=params)
+        return ArmStart(q=q, tool=tool, base=base, params=params, hand=self._hand_posture())
 
     async def _hand_limits(self) -> tuple[np.ndarray, np.ndarray]:
         try:

@@ -145,7 +145,7 @@ class HandCalibration:
                  mechanical_lo_deg: ArrayLike, mechanical_hi_deg: ArrayLike,
                  controller_pulse_us: tuple[int, int] = (500, 2500),
                  name: str = "TALOS", finger_names: Mapping[int, str] = FINGER_NAMES,
-                 source: str | None = None) -> None:
+                 source: str | None = None, home_deg: ArrayLike | None = None) -> None:
         self.name = name
         self.source = source  # where it was loaded from, for messages
         self.finger_names = MappingProxyType(dict(finger_names))
@@ -179,6 +179,7 @@ class HandCalibration:
         self._actuated = _frozen(channels >= 0)
         self._mechanical_lo = _frozen(np.array(mechanical_lo_deg, dtype=np.float64).reshape(MATRIX_SHAPE))
         self._mechanical_hi = _frozen(np.array(mechanical_hi_deg, dtype=np.float64).reshape(MATRIX_SHAPE))
+        self._home = _frozen(self._checked_home(home_deg))
 
     # -- wiring ---------------------------------------------------------------------------
 
@@ -257,6 +258,30 @@ class HandCalibration:
     def pulse_range(self, finger: int, joint: int) -> tuple[int, int]:
         """Pulses both the controller and the joint's servo accept (e.g. 500..2400 for SG90)."""
         return self.joint(finger, joint).pulse_range_us
+
+    # -- the home posture -----------------------------------------------------------------
+
+    @property
+    def home_deg(self) -> NDArray[np.float64]:
+        """4x5 posture the hand's `home` op sends every servo to (read-only)."""
+        return self._home
+
+    def _checked_home(self, home_deg: ArrayLike | None) -> NDArray[np.float64]:
+        """The given posture, every actuated joint set and usable; None: the open hand (each
+        joint at 0 deg, or at the end of its usable range nearest to 0)."""
+        if home_deg is None:
+            return np.where(self._actuated, np.clip(0.0, self._usable_lo, self._usable_hi), 0.0)
+        try:
+            home = as_joint_matrix(home_deg)
+        except ValueError as exc:
+            raise CalibrationError(f"[home] q: {exc}") from None
+        unset = [str(joint.id) for joint in self.joints if not math.isfinite(home[joint.id.index])]
+        if unset:
+            raise CalibrationError(f"[home] q: home positions every servo; give {', '.join(unset)}")
+        check = self.check_joints(home)
+        if not check.ok:
+            raise CalibrationError(f"[home] q: {check.describe()}")
+        return home
 
     # -- conversions (pure maths, no range check) -----------------------------------------
 

@@ -110,6 +110,16 @@ def _mechanical_limits(data: dict[str, Any]) -> tuple[np.ndarray, np.ndarray]:
     return lo, hi
 
 
+def _home(data: dict[str, Any]) -> Any:
+    """[home] q, the posture `home` sends every servo to; None (the open hand) without [home]."""
+    if "home" not in data:
+        return None
+    table = data["home"]
+    if not isinstance(table, dict) or "q" not in table:
+        raise CalibrationError("[home] needs q = a 4x5 posture in degrees (rows q1..q4, columns fingers 1..5)")
+    return table["q"]
+
+
 def calibration_from_mapping(data: dict[str, Any], *, source: str | None = None) -> HandCalibration:
     """Build from already-parsed TOML data (the file's schema is documented in the default file)."""
     controller = data.get("controller", {})
@@ -160,4 +170,4 @@ def calibration_from_mapping(data: dict[str, Any], *, source: str | None = None)
                            mechanical_lo_deg=mechanical_lo, mechanical_hi_deg=mechanical_hi,
                            controller_pulse_us=controller_range,
                            name=str(hand.get("name", "hand")), finger_names=finger_names,
-                           source=source)
+                           source=source, home_deg=_home(data))

@@ -1,5 +1,5 @@
 """A device's serial line, kept open: reconnect with backoff, one exchange at a time,
-commands before polls.
+STOPs before commands before polls (see line_arbiter).
 
 Device servers never touch `SerialLink` directly; they hand `exchange` a coroutine that
 writes and reads. When the line goes away (port closed, unplugged, the device stops
@@ -10,12 +10,15 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
-from collections.abc import AsyncIterator, Awaitable, Callable
+from collections.abc import Awaitable, Callable
 from typing import TypeVar
 
+from armhand.runtime.line_arbiter import LineArbiter, StoppedFirst
 from armhand.runtime.line_health import FaultHandler, LineHealth
 from armhand.runtime.logs import EventLog
 from armhand.runtime.serial_link import LineFraming, SerialClosed, SerialLink, SerialTimeout
+
+__all__ = ["ChangeHandler", "DeviceLink", "Handshake", "LineArbiter", "NotConnected", "StoppedFirst"]
 
 T = TypeVar("T")
 Handshake = Callable[[SerialLink], Awaitable[None]]
@@ -31,48 +34,6 @@ _RESYNC_LIMIT_S = 1.0
 
 class NotConnected(Exception):
     """The device's line is down; nothing was sent."""
-
-
-class LineArbiter:
-    """Mutual exclusion on the line where commands always go before polls.
-
-    asyncio.Lock is FIFO, so waiting commands are served in order; a poll only takes the
-    line when no command is waiting, and re-checks after acquiring."""
-
-    def __init__(self) -> None:
-        self._lock = asyncio.Lock()
-        self._commands_waiting = 0
-        self._no_commands = asyncio.Event()
-        self._no_commands.set()
-
-    @contextlib.asynccontextmanager
-    async def command(self) -> AsyncIterator[None]:
-        self._commands_waiting += 1
-        self._no_commands.clear()
-        try:
-            async with self._lock:
-                yield
-        finally:
-            self._commands_waiting -= 1
-            if self._commands_waiting == 0:
-                self._no_commands.set()
-
-    @contextlib.asynccontextmanager
-    async def poll(self) -> AsyncIterator[None]:
-        while True:
-            await self._no_commands.wait()
-            await self._lock.acquire()
-            if self._commands_waiting == 0:
-                break
-            self._lock.release()
-        try:
-            yield
-        finally:
-            self._lock.release()
-
-    @property
-    def commands_waiting(self) -> int:
-        return self._commands_waiting
 
 
 class DeviceLink:
@@ -158,13 +119,22 @@ class DeviceLink:
                 pass
         self.reason = f"{self.url} closed (device gone)"
 
-    async def exchange(self, talk: Callable[[SerialLink], Awaitable[T]], *, poll: bool = False) -> T:
-        """Run `talk(link)` with the line to itself. Raises NotConnected when the line is
-        down (before or during the exchange) and SerialTimeout when the device did not
-        answer in time (after `max_timeouts` in a row the line is declared lost)."""
+    async def exchange(self, talk: Callable[[SerialLink], Awaitable[T]], *, poll: bool = False, stop: bool = False,
+                       since: int | None = None) -> T:
+        """Run `talk(link)` with the line to itself: in the poll lane, the STOP lane (`stop`),
+        or as a command (stoppable with `since`, see LineArbiter). Raises NotConnected when
+        the line is down (before or during the exchange), SerialTimeout when the device did
+        not answer in time (after `max_timeouts` in a row the line is declared lost), and
+        StoppedFirst when a STOP went first (nothing of `talk` was written after that)."""
         if not self.connected:
             raise NotConnected(self.reason)
-        async with self.arbiter.poll() if poll else self.arbiter.command():
+        if stop:
+            lane = self.arbiter.stop()
+        elif poll:
+            lane = self.arbiter.poll()
+        else:
+            lane = self.arbiter.command(since=since)
+        async with lane:
             link = self._link
             if link is None or not link.is_open:
                 raise NotConnected(self.reason)
@@ -186,6 +156,20 @@ class DeviceLink:
                 raise
             self._timeouts = 0
             return result
+
+    def write_now(self, data: bytes) -> None:
+        """Write `data` at once, whoever holds the line: only for a device that takes lines
+        back to back and answers them in order (the SSC-32), for a STOP right behind the
+        line of the exchange that holds the line and has written it. The caller then reads
+        its answer in an exchange of its own. Raises NotConnected when the line is down."""
+        link = self._link
+        if link is None or not link.is_open:
+            raise NotConnected(self.reason)
+        try:
+            link.write(data)
+        except SerialClosed as error:
+            self.lose(f"line closed: {error}")
+            raise NotConnected(self.reason) from None
 
     async def _resynchronise(self, link: SerialLink) -> None:
         """With the line still held: let the rest of a late or garbled answer arrive and go,

@@ -2,14 +2,15 @@
 line and send the move so that its last byte reaches the controller at `start_at`.
 
 The cell's PCs are assumed to agree on the time to a few ms (NTP on a lab LAN); one PC
-running both servers agrees with itself exactly."""
+running both servers agrees with itself exactly. The line is held while the start is
+awaited, but not against a STOP (see line_arbiter)."""
 
 from __future__ import annotations
 
-import asyncio
 import time
 
 from armhand.runtime.errors import Refused
+from armhand.runtime.line_arbiter import LineArbiter
 
 MAX_START_AHEAD_S = 10.0
 LATE_TOLERANCE_S = 0.02
@@ -26,7 +27,16 @@ def check_start_at(start_at: float | None) -> None:
         raise Refused("bad_request", f"start_at is {ahead:.1f} s ahead; at most {MAX_START_AHEAD_S:g} s is accepted")
 
 
-async def sleep_until_send(start_at: float | None, wire_time_s: float) -> None:
-    """Sleep until a line taking `wire_time_s` on the wire must be written to end at start_at."""
-    if start_at is not None:
-        await asyncio.sleep(max(0.0, start_at - time.time() - wire_time_s))
+def send_delay_s(start_at: float | None, wire_time_s: float) -> float:
+    """How long from now a line taking `wire_time_s` on the wire must wait to end at start_at."""
+    return 0.0 if start_at is None else max(0.0, start_at - time.time() - wire_time_s)
+
+
+async def hold_until_send(arbiter: LineArbiter, start_at: float | None, wire_time_s: float,
+                          since: int | None) -> None:
+    """With the line held, until a line taking `wire_time_s` must be written to end at
+    start_at. A STOP that asks for the line meanwhile goes first: a move (`since`, see
+    LineArbiter) is dropped (StoppedFirst, nothing of its line written); anything else
+    gets the line back after the STOP and keeps waiting for its moment."""
+    while not await arbiter.pause(send_delay_s(start_at, wire_time_s), since):
+        pass

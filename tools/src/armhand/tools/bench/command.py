@@ -14,7 +14,7 @@ import sys
 import time
 from collections.abc import Callable
 
-HELP = "benchmarks (kin, arm, hand, coord, monitor, load)"
+HELP = "benchmarks (kin, arm, hand, stop, coord, monitor, load)"
 DESCRIPTION = """Run benchmarks on this machine and print their tables.
 
   kin   FK/IK throughput at N = 1, 100, 10,000, with the peers that are installed
@@ -24,6 +24,9 @@ DESCRIPTION = """Run benchmarks on this machine and print their tables.
         kinematics service's round trip next to a raw Zenoh echo (the transport's floor)
   arm   arm server: state rate against the link's maximum, command latency
   hand  hand server: command latency, wire time of a 16-servo move, state rate
+  stop  a STOP's request to its bytes on the line while a moving device is polled (arm,
+        hand), and the coordinator's abort to both STOPs on the wires (a STOP sent to it,
+        a CR1 alarm)
   coord start and end skew of synchronised arm+hand steps, as the simulators saw them
   monitor  the Rerun monitor's CPU cost at the devices' full state rates
   load  the cell on simulators (every service its own process) with N subscriber processes
@@ -37,9 +40,14 @@ PARTS: dict[str, list[tuple[str, str, str, str]]] = {
     "kin": [
         ("kinematics throughput", "armhand.tools.bench.kinematics", "run_kinematics_bench", "format_rows"),
         ("kinematics service round trip", "armhand.tools.bench.kin_service", "run_service_bench", "format_rows"),
+        ("envelope check", "armhand.tools.bench.kinematics", "run_envelope_bench", "format_envelope_rows"),
     ],
     "arm": [("arm server", "armhand.tools.bench.arm", "run_arm_bench", "format_rows")],
     "hand": [("hand server", "armhand.tools.bench.hand", "run_hand_bench", "format_rows")],
+    "stop": [
+        ("STOP request to STOP bytes", "armhand.tools.bench.stop", "run_stop_bench", "format_rows"),
+        ("coordinator abort to both STOPs", "armhand.tools.bench.stop_abort", "run_abort_bench", "format_rows"),
+    ],
     "coord": [("coordinator sync skew", "armhand.tools.bench.coord", "run_coord_bench", "format_rows")],
     "monitor": [("monitor cost", "armhand.tools.bench.monitor", "run_monitor_bench", "format_rows")],
     "load": [("load on the simulated cell", "armhand.tools.load.run", "run_load_bench", "format_rows")],

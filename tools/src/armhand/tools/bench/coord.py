@@ -28,6 +28,8 @@ async def measure_sync(cell: SimulatedCellHarness, steps: int) -> tuple[np.ndarr
     await client.arm.servo(True)
     await client.arm.mvj(POSES[1])
     await client.arm.wait_stop()
+    await client.hand.home()  # the simulated SSC-32 starts as just powered up: no servo position known
+    await client.hand.wait_stop()
     await client.hand.move(np.array(client_shape("power")), ms=200)
     await client.hand.wait_stop()
     arm_before, hand_before = len(cell.arm_motions()), len(cell.hand_moves())

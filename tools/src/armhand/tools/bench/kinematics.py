@@ -1,9 +1,13 @@
 """Throughput of the arm's FK and IK, with the peer libraries of peer_kinematics measured
-in the same run when installed (extra `bench`).
+in the same run when installed (extra `bench`); and the cell envelope's check of a move.
 
 ``run_kinematics_bench()`` returns one row per (implementation, operation, N); the
 ``armhand bench kin`` command prints them. N = 1 times the single-pose call (the scalar
 path: one 6-vector or one 4x4 per call); larger N time one batched call.
+
+``run_envelope_bench()`` times the arm server's envelope check of a move before any byte
+goes out (envelope_guard.EnvelopeCheck.path on the joints the server follows the path
+through), with two hand postures: p50 / p99 over many calls, goal 2 ms for a typical MVS.
 """
 
 from __future__ import annotations
@@ -154,5 +158,71 @@ def format_rows(rows: list[dict]) -> str:
     return "\n".join(lines)
 
 
+# -- the envelope check -----------------------------------------------------------------
+
+ENVELOPE_GOAL_MS = 2.0
+_READY = np.array([0.0, 30.0, 100.0, 0.0, 45.0, 0.0])
+# The cell's open hand (thumb aside) and power grasp (coordinator cell.toml shapes).
+_OPEN = np.array([[0, 0, 0, 0, 70], [0, 0, 0, 35, 0], [0, 0, 0, 0, 0], [0, 0, 0, 0, 0]], dtype=float)
+_POWER = np.array([[0, 0, 0, 0, 70], [60, 60, 60, 60, 10], [60, 60, 60, 60, 40], [40, 40, 40, 40, 30]], dtype=float)
+
+
+def _envelope_moves(arm: RV2A) -> list[tuple[str, np.ndarray]]:
+    """(what, joints the server checks) for the timed moves: MVS followed on the server's
+    grid (validation's path_times and track_joints), MOV/MVJ as their two ends."""
+    from armhand.arm.server.validation import MAX_GRID_POINTS
+    from armhand.kinematics import plan_mvs, track_joints
+    from armhand.kinematics.motion import path_times
+
+    T0, _ = arm.fk(_READY)
+    moves = []
+    # From READY the open fingertips are about 150 mm below the flange: 120 mm down brings
+    # them within 30 mm of the table, where the fine pass runs too.
+    for what, dx, dz in (("MVS 100 mm, well clear", -100.0, 0.0), ("MVS 120 mm down, near the table", 0.0, -120.0)):
+        T1 = T0.copy()
+        T1[0, 3] += dx
+        T1[2, 3] += dz
+        motion = plan_mvs(T0, T1, robot=arm)
+        times = path_times(float(motion.duration), MAX_GRID_POINTS)
+        moves.append((what, track_joints(motion, times, _READY, robot=arm).q))
+    moves.append(("MVJ J1 0 -> 150 deg", np.array([_READY, [150.0, 30, 100, 0, 45, 0]])))
+    moves.append(("MOV to the same pose (a target alone)", np.array([_READY, _READY])))
+    return moves
+
+
+def run_envelope_bench(calls: int = 2000) -> list[dict]:
+    """The envelope check of each move with the hand open and in the power grasp (the
+    server's current and commanded postures): one row per move, p50 / p99 of single calls."""
+    from armhand.arm.server.envelope_guard import EnvelopeCheck
+    from armhand.kinematics.envelope import Envelope
+
+    arm = default_rv2a()
+    envelope = Envelope.from_file()
+    envelope.warm()
+    hand = envelope.hand(np.stack([_OPEN, _POWER]))
+    check = EnvelopeCheck(envelope, hand, ("open", "power"), np.eye(4))
+    rows = []
+    for what, q in _envelope_moves(arm):
+        check.path(q, "bench")  # warm, and refuses if the bench's moves are not clear
+        times = np.empty(calls)
+        for i in range(calls):
+            start = time.perf_counter()
+            check.path(q, "bench")
+            times[i] = time.perf_counter() - start
+        p50, p99 = np.percentile(times, [50, 99]) * 1e3
+        rows.append({"operation": "envelope check", "move": what, "path_points": len(q), "postures": 2,
+                     "calls": calls, "p50_ms": float(p50), "p99_ms": float(p99), "goal_ms": ENVELOPE_GOAL_MS})
+    return rows
+
+
+def format_envelope_rows(rows: list[dict]) -> str:
+    lines = [f"{'envelope check, 2 hand postures':<44} {'points':>7} {'p50 ms':>8} {'p99 ms':>8}  goal"]
+    for r in rows:
+        lines.append(f"{r['move']:<44} {r['path_points']:>7} {r['p50_ms']:>8.3f} {r['p99_ms']:>8.3f}  "
+                     f"<= {r['goal_ms']:g} ms (a typical MVS)")
+    return "\n".join(lines)
+
+
 if __name__ == "__main__":
     print(format_rows(run_kinematics_bench()))
+    print(format_envelope_rows(run_envelope_bench()))

@@ -61,7 +61,8 @@ async def _read_report(subscriber: asyncio.subprocess.Process) -> dict:
 
 
 async def _prepare_arm(cell: Cell, timeout: float = 60.0) -> None:
-    """Both devices on the line, the arm enabled and at the pose the mix moves around."""
+    """Both devices on the line, the arm enabled and at the pose the mix moves around, the
+    hand's servos positioned (the simulated SSC-32 starts as just powered up)."""
     async with asyncio.timeout(timeout):
         while not (
             (await cell.arm.state(timeout)).get("connected") and (await cell.hand.state(timeout)).get("connected")
@@ -70,7 +71,9 @@ async def _prepare_arm(cell: Cell, timeout: float = 60.0) -> None:
         await cell.arm.cntl(True)
         await cell.arm.servo(True)
         await cell.arm.mvj(list(READY_Q))
+        await cell.hand.home()
         await cell.arm.wait_stop(timeout_s=30)
+        await cell.hand.wait_stop(timeout_s=30)
 
 
 async def _load(duration_s: float, subscribers: int, commanders: int, prefix: str) -> dict:

@@ -15,6 +15,7 @@ loads it. The parts:
     event_logging   events, alarms and coordinator progress as text logs
     targets         a move's target pose from the arm's events
     vision_logging  vision objects in the world, camera frames and images
+    envelope_logging  the cell's keep-out volumes and workspace
     cameras         camera extrinsics from the cell description, --config and --camera
     blueprint       the viewer layout
     sinks           native viewer, web viewer, remote viewer and file sinks

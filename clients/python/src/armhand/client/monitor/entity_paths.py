@@ -15,6 +15,8 @@ are part of what the monitor promises; change them only with care.
     /world/target               the commanded target pose (from the arm's events)
     /world/cameras/<camera>     camera frames (their extrinsics)
     /world/vision/<camera>      detected objects, in the world
+    /world/envelope/keep_out/<name>, /world/envelope/workspace
+                                the cell's keep-out volumes and its workspace (static)
 Plots (the devices' units, degrees, %, mm/s):
     /plots/arm/joints, /plots/arm/speed, /plots/arm/override, /plots/arm/status
     /plots/hand/joints, /plots/hand/status, /plots/coord/step
@@ -39,6 +41,8 @@ TOOL_PATH = "/world/tool_path"
 TARGET = "/world/target"
 CAMERAS_3D = "/world/cameras"
 VISION_3D = "/world/vision"
+ENVELOPE_KEEP_OUT = "/world/envelope/keep_out"
+ENVELOPE_WORKSPACE = "/world/envelope/workspace"
 
 ARM_JOINTS = "/plots/arm/joints"
 ARM_SPEED = "/plots/arm/speed"

@@ -9,8 +9,9 @@ import sys
 HELP = "live Rerun view of the cell"
 DESCRIPTION = """Show the cell live in Rerun: the arm and hand animated from their states (URDF from the
 robot descriptions), the world, TOOL and palm frames, the commanded target and the tool's
-trail; plots of the 6 arm joints, the 16 hand joints, speeds and overrides; events, refusals
-and alarms as a log with levels; vision objects in the world and camera images.
+trail, the cell's keep-out volumes and workspace (--envelope); plots of the 6 arm joints,
+the 16 hand joints, speeds and overrides; events, refusals and alarms as a log with levels;
+vision objects in the world and camera images.
 
 Subscribes to P/arm/state, P/hand/state, P/arm|hand|coord/event, P/coord/state, P/vision/**.
 Timelines: `time` (each publisher's t), `arm_seq`, `hand_seq`.

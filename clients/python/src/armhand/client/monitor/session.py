@@ -20,6 +20,7 @@ import rerun as rr
 
 from armhand.client.monitor.blueprint import cell_blueprint
 from armhand.client.monitor.cameras import camera_flag, cameras_from_config, default_cameras
+from armhand.client.monitor.envelope_logging import log_envelope
 from armhand.client.monitor.event_logging import EventLogger
 from armhand.client.monitor.inbox import Inbox, KeyRouter
 from armhand.client.monitor.logging_sink import CellLogger
@@ -27,6 +28,7 @@ from armhand.client.monitor.pipeline import LoggingPipeline
 from armhand.client.monitor.urdf_model import build_cell_model
 from armhand.client.monitor.vision_logging import VisionLogger
 from armhand.kinematics import RV2A, ArmDescription, HandDescription
+from armhand.kinematics.envelope import Envelope, read_envelope
 from armhand.runtime import Node
 from armhand.runtime.zenoh_config import config_from_args, keys_from_args
 
@@ -46,6 +48,7 @@ class MonitorSettings:
     trail_points: int = 600
     joint_hz: float = 30.0
     image_slots: int = 2
+    envelope: Envelope | None = None  # the cell's safety envelope to draw (None: the packaged one)
 
 
 def add_monitoring_arguments(parser: argparse.ArgumentParser, *, batch_ms: float = 100.0) -> None:
@@ -64,6 +67,9 @@ def add_monitoring_arguments(parser: argparse.ArgumentParser, *, batch_ms: float
     group.add_argument(
         "--hand-description", type=Path, metavar="FILE", help="hand description TOML (default: packaged talos.toml)"
     )
+    group.add_argument("--envelope", type=Path, metavar="FILE",
+                       help="the cell's safety envelope to draw, TOML (default: the packaged envelope.toml; give the "
+                            "file the arm server and coordinator use)")
     group.add_argument("--batch-ms", type=float, default=batch_ms, metavar="MS",
                        help=f"log what arrived every MS milliseconds, as one batch per entity (default {batch_ms:g})")
     group.add_argument("--trail", type=int, default=600, metavar="N", help="points in the tool's trail (default 600)")
@@ -78,7 +84,7 @@ def settings_from_args(args: argparse.Namespace) -> MonitorSettings:
     cameras.update(dict(args.camera))
     return MonitorSettings(arm_description=args.arm_description, hand_description=args.hand_description,
                            cameras=cameras, batch_s=max(0.005, args.batch_ms / 1000.0), trail_points=args.trail,
-                           joint_hz=args.joint_hz)  # fmt: skip
+                           joint_hz=args.joint_hz, envelope=read_envelope(args.envelope))  # fmt: skip
 
 
 def new_recording(name: str) -> rr.RecordingStream:
@@ -109,6 +115,7 @@ async def monitor_cell(rec: rr.RecordingStream, args: argparse.Namespace, settin
     cell = CellLogger(rec, model, trail_points=settings.trail_points, joint_hz=settings.joint_hz, note=events.note)
     vision = VisionLogger(rec, settings.cameras, events.note)
     cell.log_static()
+    log_envelope(rec, settings.envelope if settings.envelope is not None else read_envelope())
     vision.log_camera_frames()
     rec.send_blueprint(cell_blueprint())
     router = KeyRouter(keys_from_args(args))

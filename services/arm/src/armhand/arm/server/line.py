@@ -1,24 +1,28 @@
 """The CR1's serial line as the arm server uses it: one R-protocol command in flight, every
 answer matched to its command, timed and numbered.
 
-`ControllerLine.ask(command)` takes the line through `DeviceLink` (commands before polls),
-writes the command's bytes and reads its one answer. Each answer carries a serial number
-in line order: since the controller handles one line at a time, any answer with a larger
-number was produced after the command with the smaller one, which is how the server tells
-a stale DSTATE from one that already reflects a move it just started.
+`ControllerLine.ask(command)` takes the line through `DeviceLink` (STOPs before commands
+before polls: `stop` for the STOP lane), writes the command's bytes and reads its one
+answer. Each answer carries a serial number in line order: since the controller handles
+one line at a time, any answer with a larger number was produced after the command with
+the smaller one, which is how the server tells a stale DSTATE from one that already
+reflects a move it just started.
 
 Timeouts follow from the line: the request's and the longest answer's wire time at the
 configured baud, plus a margin for the controller to think. While the arm moves, the
 manual asks for >= 100 ms between messages; the line keeps that spacing,
-measured start to start, whenever `moving()` says a move runs.
+measured start to start, whenever `moving()` says a move runs. A STOP keeps it too (one the
+controller drops for coming too soon is worse than one 100 ms late), but nothing else waits
+it out in front of a STOP: an exchange holding the line for the spacing steps aside for it.
 """
 
 from __future__ import annotations
 
 import asyncio
+import functools
 import math
 from collections import deque
-from collections.abc import Callable, Sequence
+from collections.abc import Awaitable, Callable, Sequence
 from dataclasses import dataclass
 
 from armhand.arm.protocol import (
@@ -31,11 +35,11 @@ from armhand.arm.protocol import (
     Reply,
 )
 from armhand.arm.protocol.wire_format import MAX_LINE_BYTES
-from armhand.runtime.device_link import ChangeHandler, DeviceLink, Handshake
+from armhand.runtime.device_link import ChangeHandler, DeviceLink, Handshake, StoppedFirst
 from armhand.runtime.line_health import FaultHandler
 from armhand.runtime.logs import EventLog
 from armhand.runtime.serial_link import LineFraming, SerialLink
-from armhand.runtime.sync_start import sleep_until_send
+from armhand.runtime.sync_start import hold_until_send
 
 __all__ = ["Answer", "ControllerLine", "GarbledAnswer"]
 
@@ -46,6 +50,8 @@ DEFAULT_MOVE_GAP_S = 0.1
 # This many unreadable answers in a row mean we talk to something that is not a CR1 (or
 # at the wrong baud): the line is declared lost and reopened.
 _MAX_GARBLED_IN_A_ROW = 3
+# How an exchange holding the line waits out the spacing: seconds -> whether they all passed.
+Hold = Callable[[float], Awaitable[bool]]
 
 
 class GarbledAnswer(RemoteProtocolError):
@@ -107,6 +113,12 @@ class ControllerLine:
     def reason(self) -> str:
         return self.link.reason
 
+    @property
+    def stops(self) -> int:
+        """STOPs that asked for the line so far: a move admitted at this count is dropped by
+        any later one (see ask_in_turn's `since`)."""
+        return self.link.arbiter.stops
+
     def timeout_for(self, request: bytes) -> float:
         return self.framing.wire_time_s(len(request) + LONGEST_ANSWER_BYTES) + self.answer_margin_s
 
@@ -117,20 +129,23 @@ class ControllerLine:
             return 0.0
         return max(0.0, self._last_sent_at + self.move_gap_s - asyncio.get_running_loop().time())
 
-    async def wait_gap(self) -> None:
+    async def wait_gap(self, hold: Hold | None = None) -> None:
         """Sleep out the spacing the manual asks for while a move runs. The poller calls it
         before it asks for the line, so a command may go first meanwhile; `talk` calls it
-        again with the line held (for commands; a no-op after the poller's)."""
-        remaining = self.gap_remaining_s()
-        if remaining > 0:
-            await asyncio.sleep(remaining)
+        again with the line held, through `hold` (the arbiter's pause: a STOP interrupts it)."""
+        while (remaining := self.gap_remaining_s()) > 0:
+            if hold is None:
+                await asyncio.sleep(remaining)
+            else:
+                await hold(remaining)  # returns early after stepping aside for a STOP: measure again
 
     # -- one request, one answer ------------------------------------------------------------
 
-    async def talk(self, link: SerialLink, command: Command) -> Answer:
+    async def talk(self, link: SerialLink, command: Command, hold: Hold | None = None) -> Answer:
         """Write `command` on `link` and read its answer. The caller holds the line (inside
-        DeviceLink.exchange, or in the handshake before the link counts as connected)."""
-        await self.wait_gap()
+        DeviceLink.exchange, or in the handshake before the link counts as connected);
+        `hold` is how it waits out the spacing with the line held (plain sleep if None)."""
+        await self.wait_gap(hold)
         # The CR1 never speaks unasked: whatever is buffered now is a late answer to a
         # command that timed out, and must not be taken for this command's answer.
         stale = link.discard_input()
@@ -165,28 +180,55 @@ class ControllerLine:
         self.recent_answers.append(answer)
         return answer
 
-    async def ask(self, command: Command, *, poll: bool = False) -> Answer:
-        """One command with the line to itself. Raises NotConnected, SerialTimeout or
-        GarbledAnswer; a controller refusal is an Answer whose `ok` is False."""
-        return await self.link.exchange(lambda link: self.talk(link, command), poll=poll)
+    async def ask(self, command: Command, *, poll: bool = False, since: int | None = None) -> Answer:
+        """One command with the line to itself (stoppable with `since`: see ask_in_turn).
+        Raises NotConnected, SerialTimeout, GarbledAnswer or StoppedFirst; a controller
+        refusal is an Answer whose `ok` is False."""
+        if since is not None:
+            return (await self.ask_in_turn([command], since=since))[0]
+        return await self.link.exchange(lambda link: self.talk(link, command, self._hold()), poll=poll)
 
-    async def ask_in_turn(self, commands: Sequence[Command], *, start_at: float | None = None) -> list[Answer]:
+    async def stop(self, command: Command) -> Answer:
+        """`command` (the STOP) in the STOP lane: after the exchange on the wire now, before
+        anything else waiting; it drops every move waiting for the line or holding it."""
+        return await self.link.exchange(lambda link: self.talk(link, command), stop=True)
+
+    async def ask_in_turn(self, commands: Sequence[Command], *, start_at: float | None = None,
+                          since: int | None = None) -> list[Answer]:
         """Several commands back to back without a poll between them (a temporary variable
         and the move that uses it); stops after the first refusal. With `start_at` (UNIX
-        time) the line is held so that the last command's CR reaches the controller then."""
+        time) the line is held so that the last command's CR reaches the controller then.
+        A STOP asking for the line meanwhile goes between two of the commands.
+
+        A move passes `since`, the `stops` count when it was admitted: a STOP asking for the
+        line after that, before the last command is written, goes first and this raises
+        StoppedFirst with the answers so far (nothing more is written)."""
+        arbiter = self.link.arbiter
+        hold = self._hold(since)
 
         async def conversation(link: SerialLink) -> list[Answer]:
-            answers = []
-            for i, command in enumerate(commands):
-                if start_at is not None and i == len(commands) - 1:
-                    await sleep_until_send(start_at, self.framing.wire_time_s(len(command.encode())))
-                answer = await self.talk(link, command)
-                answers.append(answer)
-                if not answer.ok:
-                    break
+            answers: list[Answer] = []
+            try:
+                for i, command in enumerate(commands):
+                    if since is not None:
+                        arbiter.check(since)
+                    elif i > 0:
+                        await arbiter.pause(0.0)  # a STOP waiting goes between two lines
+                    if start_at is not None and i == len(commands) - 1:
+                        await hold_until_send(arbiter, start_at, self.framing.wire_time_s(len(command.encode())),
+                                              since)
+                    answer = await self.talk(link, command, hold)
+                    answers.append(answer)
+                    if not answer.ok:
+                        break
+            except StoppedFirst:
+                raise StoppedFirst(answers) from None
             return answers
 
-        return await self.link.exchange(conversation)
+        return await self.link.exchange(conversation, since=since)
+
+    def _hold(self, since: int | None = None) -> Hold:
+        return functools.partial(self.link.arbiter.pause, since=since)
 
     async def error_text(self, no: int) -> str:
         """The controller's text for an error number (ERRORMES, asked once per number)."""

@@ -3,12 +3,14 @@ gated by `mode`, and accepted with the model's predicted duration.
 
 Order of a move: resolve the target (names must be known, vectors and 4x4s go through a
 temporary variable) and validate it from where the arm will start (here; or, for 'wait',
-where the running move ends); then the gate: no mode while moving -> `busy`; 'wait' ->
-wait (without holding anything) until the running move has ended; 'now' -> STOP, wait
-until the arm has stopped. If the arm is then not where the first check assumed, the move
-is checked again from there. Finally the temporary variable and the statement go out back
-to back (with `start_at`, the line is held so that the statement arrives at that moment:
-synchronised arm+hand steps), and the reply follows the controller's QoK. One move is
+where the running move ends), its path against the cell's envelope included (with the
+hand's postures as the arm server knows them: envelope_guard); then the gate: no mode
+while moving -> `busy`; 'wait' -> wait (without holding anything) until the running move
+has ended; 'now' -> STOP, wait until the arm has stopped. If the arm is then not where the
+first check assumed, or the hand's posture has changed, the move is checked again from
+there. Finally the temporary variable and the statement go out back to back (with
+`start_at`, the line is held so that the statement arrives at that moment: synchronised
+arm+hand steps), and the reply follows the controller's QoK. One move is
 gated at a time."""
 
 from __future__ import annotations
@@ -19,6 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from armhand.arm.protocol import ArcMove, Command, Move, MoveLinear, Stop
+from armhand.arm.server.envelope_guard import EnvelopeCheck, EnvelopeGuard
 from armhand.arm.server.model import ArmModel, ArmSettings
 from armhand.arm.server.motion_tracker import MotionTracker
 from armhand.arm.server.requests import ArmRequests
@@ -51,10 +54,14 @@ class PreparedMove:
     label: str
     start_q: np.ndarray
     settings: ArmSettings
+    envelope: EnvelopeCheck
 
 
 class ArmMotions:
-    """The motion ops, one path for all of them (the skeleton dispatches by op name)."""
+    """The motion ops, one path for all of them (the skeleton dispatches by op name).
+
+    `envelope`: the packaged cell envelope, with no word from the hand (so its open and
+    fully flexed postures are both checked) until envelope_guard.use_envelope."""
 
     def __init__(self, requests: ArmRequests, model: ArmModel, tracker: MotionTracker, mirror: VariableMirror,
                  robot: RV2A) -> None:
@@ -63,11 +70,15 @@ class ArmMotions:
         self.tracker = tracker
         self.mirror = mirror
         self.robot = robot
+        self.envelope = EnvelopeGuard()
         self._gate = asyncio.Lock()
 
     async def move(self, command: msg.ArmMotion) -> msg.MoveReply:
         op = type(command).op_name()
         mode = command.mode
+        # A STOP that reaches the line from now on (while the path is checked, or while this
+        # move waits its turn) drops the move; only its own pre-empting STOP (mode 'now') does not.
+        admitted = self.requests.stops
         check_start_at(_start_at(command))
         self.requests.require_link(op)
         if self.tracker.moving and mode is None:
@@ -89,8 +100,9 @@ class ArmMotions:
                     if mode == "wait":
                         continue  # another move got the line first: wait for that one too
                     await self._stop_for(op)
+                    admitted += 1
                     waited = True
-                return await self._send(command, op, prepared, recheck=waited)
+                return await self._send(command, op, prepared, recheck=waited, since_stop=admitted)
 
     mov = mvs = mvj = mvt = mvr = mvr2 = mvr3 = mvc = move
 
@@ -114,16 +126,19 @@ class ArmMotions:
         stop_time = 0.2 * 100.0 / self.model.settings.accel[1]
         await self.requests.wait_idle(stop_time + _STOP_MARGIN_S, f"{op} (mode 'now')")
 
-    async def _send(self, command: msg.ArmMotion, op: str, prepared: PreparedMove, *, recheck: bool) -> msg.MoveReply:
+    async def _send(self, command: msg.ArmMotion, op: str, prepared: PreparedMove, *, recheck: bool,
+                    since_stop: int) -> msg.MoveReply:
         if self.model.q is None:
             raise Refused("not_ready", "the arm's joints are not known yet (no joint report from the controller)")
-        if recheck or prepared.settings is not self.model.settings or _moved(prepared.start_q, self.model.q):
-            # The arm is elsewhere now, or TOOL/BASE, speeds or variables may have changed
-            # while the move waited: check again from here (still before any byte).
+        if (recheck or prepared.settings is not self.model.settings or _moved(prepared.start_q, self.model.q)
+                or not prepared.envelope.same_hand(self.envelope.snapshot(self.model.settings.base_array))):
+            # The arm is elsewhere now, or TOOL/BASE, speeds, variables or the hand's posture
+            # may have changed while the move waited: check again from here (still before any byte).
             prepared = await self._prepare(command, op, self.model.q.copy())
         start_at = _start_at(command)
         check_start_at(start_at)  # again: waiting for the gate may have made it late
-        answers = await self.requests.send([*prepared.setup, prepared.statement], op, start_at=start_at)
+        answers = await self.requests.send([*prepared.setup, prepared.statement], op, start_at=start_at,
+                                           since_stop=since_stop)
         accepted = answers[-1]
         self.tracker.accepted(op, prepared.label, accepted.serial, accepted.evaluated_at,
                               round(prepared.plan.predicted_s, 4), prepared.plan.final_q)
@@ -136,28 +151,32 @@ class ArmMotions:
         check, one IK: tens of microseconds) are checked right here; MVS and arcs follow
         their path through IK: here for a short path, in a worker thread for a long one."""
         settings = self.model.settings
-        check = MotionCheck(self.robot, settings, start_q)
+        envelope = self.envelope.snapshot(settings.base_array)
+        check = MotionCheck(self.robot, settings, start_q, envelope)
         kind = type(command)
         if kind is msg.Mvj:
             target = resolve_joints(command.target, self.mirror, start_q)
-            plan = check.joint_move(target.q, target.label)
-            return PreparedMove(target.setup, Move(target.expression), plan, target.label, start_q, settings)
+            plan = check.joint_move(target.q, target.label, op)
+            return PreparedMove(target.setup, Move(target.expression), plan, target.label, start_q, settings,
+                                envelope)
         T, flag = check.start  # P_CURR where the move starts
         start = KnownPose(matrix_to_xyzabc(T), flag)
         if kind in (msg.Mov, msg.Mvs):
             pose = resolve_pose(command.target, command.flag, TEMPORARY_POSITIONS[0], self.mirror, start, settings)
             if kind is msg.Mov:
-                plan = check.pose_move(pose)
-                return PreparedMove(pose.setup, Move(pose.expression), plan, pose.label, start_q, settings)
+                plan = check.pose_move(pose, op)
+                return PreparedMove(pose.setup, Move(pose.expression), plan, pose.label, start_q, settings, envelope)
             plan = await _follow(check, check.plan_linear(pose, op), op)
-            return PreparedMove(pose.setup, MoveLinear(pose.expression), plan, pose.label, start_q, settings)
+            return PreparedMove(pose.setup, MoveLinear(pose.expression), plan, pose.label, start_q, settings,
+                                envelope)
         if kind is msg.Mvt:
             pose = resolve_relative(command.target, self.mirror, start, settings)
             if command.straight:
                 plan = await _follow(check, check.plan_linear(pose, op), op)
-                return PreparedMove(pose.setup, MoveLinear(pose.expression), plan, pose.label, start_q, settings)
-            plan = check.pose_move(pose)
-            return PreparedMove(pose.setup, Move(pose.expression), plan, pose.label, start_q, settings)
+                return PreparedMove(pose.setup, MoveLinear(pose.expression), plan, pose.label, start_q, settings,
+                                    envelope)
+            plan = check.pose_move(pose, op)
+            return PreparedMove(pose.setup, Move(pose.expression), plan, pose.label, start_q, settings, envelope)
         if kind in (msg.Mvr, msg.Mvr2, msg.Mvr3, msg.Mvc):
             poses = [resolve_pose(target, None, temporary, self.mirror, start, settings, what=f"targets[{i}]")
                      for i, (target, temporary) in enumerate(zip(command.targets, TEMPORARY_POSITIONS, strict=True))]
@@ -165,7 +184,7 @@ class ArmMotions:
             setup = tuple(line for pose in poses for line in pose.setup)
             statement = ArcMove(op.upper(), *(pose.expression for pose in poses))
             return PreparedMove(setup, statement, plan, f"{op.upper()} " + ", ".join(p.label for p in poses),
-                                start_q, settings)
+                                start_q, settings, envelope)
         raise Refused("bad_request", f"{op} is not a motion op")
 
 

@@ -4,7 +4,10 @@ Joint targets against the RV-2A's limits (`out_of_range` naming joint, value and
 Cartesian targets through IK with the current TOOL/BASE and the requested FL1
 (`unreachable` naming the posture); MVS lines and arcs followed through IK in the start
 posture, as the controller does, so a path that leaves the workspace, a limit or passes a
-wrist singularity is refused here instead of raising an alarm on the controller. The
+wrist singularity is refused here instead of raising an alarm on the controller. Then the
+whole joint path (a straight line in joint space for MOV/MVJ, the followed joints for MVS
+and arcs) against the cell's envelope, with the hand in the postures it may have
+(`out_of_range` naming the volume, the body and where on the path; envelope_guard). The
 duration comes from the same motion-time model the simulator runs (armhand.kinematics.motion).
 
 Pure computation on copies of the server's state. Joint moves and MOV cost tens of
@@ -20,17 +23,18 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from armhand.arm.server.envelope_guard import EnvelopeCheck
 from armhand.arm.server.model import ArmSettings
 from armhand.arm.server.targets import PoseTarget, describe_pose, posture
 from armhand.kinematics import RV2A, plan_arc, plan_mov, plan_mvs, track_joints, xyzabc_to_matrix
 from armhand.kinematics.motion import path_points, path_times
 from armhand.runtime import Refused
 
-__all__ = ["INLINE_GRID_POINTS", "MotionCheck", "MotionPlan"]
+__all__ = ["INLINE_GRID_POINTS", "MAX_GRID_POINTS", "MotionCheck", "MotionPlan"]
 
 # Paths are followed on the controller's grid (kinematics' path_times; the wrist-flip rule
 # is kinematics' too, which the simulator uses as well), capped so a long path stays cheap.
-_MAX_GRID_POINTS = 5000
+MAX_GRID_POINTS = 5000
 # Paths up to this many grid points (about a second of motion) cost the event loop under
 # 2 ms to follow here; longer ones go to a worker thread.
 INLINE_GRID_POINTS = 250
@@ -43,10 +47,13 @@ class MotionPlan:
 
 
 class MotionCheck:
-    """Validation of one move from `q_start` with the given settings."""
+    """Validation of one move from `q_start` with the given settings (and, unless None, the
+    cell's envelope)."""
 
-    def __init__(self, robot: RV2A, settings: ArmSettings, q_start: np.ndarray) -> None:
+    def __init__(self, robot: RV2A, settings: ArmSettings, q_start: np.ndarray,
+                 envelope: EnvelopeCheck | None = None) -> None:
         self.robot = robot
+        self.envelope = envelope
         self.settings = settings
         self.params = settings.motion_params()
         self.tool = settings.tool_array
@@ -80,15 +87,20 @@ class MotionCheck:
         if violations:
             raise Refused("out_of_range", f"{label}: " + "; ".join(violations))
 
+    def check_envelope(self, q_path: np.ndarray, op: str) -> None:
+        if self.envelope is not None:
+            self.envelope.path(q_path, op)
+
     # -- moves ------------------------------------------------------------------------------
 
-    def joint_move(self, q_target: np.ndarray, label: str) -> MotionPlan:
+    def joint_move(self, q_target: np.ndarray, label: str, op: str = "mvj") -> MotionPlan:
         """MOV to joints (MVJ)."""
         self.check_joints(q_target, f"joint target {label}")
+        self.check_envelope(np.stack([self.q_start, q_target]), op)
         motion = plan_mov(self.q_start, q_target, self.params, robot=self.robot)
         return MotionPlan(float(motion.duration), np.asarray(q_target, dtype=float))
 
-    def pose_move(self, target: PoseTarget) -> MotionPlan:
+    def pose_move(self, target: PoseTarget, op: str = "mov") -> MotionPlan:
         """MOV to a pose: the posture asked for, or the one of least joint travel."""
         solutions = self.robot.ik(target.xyzabc, tool=self.tool, base=self.base)
         if target.flag is not None and math.isnan(solutions[target.flag, 0]):
@@ -102,6 +114,7 @@ class MotionCheck:
             raise Refused("unreachable", f"{target.label} is out of reach in every posture within the joint limits"
                                          f"{self._frames_note()}")
         q_end, _ = best
+        self.check_envelope(np.stack([self.q_start, q_end]), op)
         motion = plan_mov(self.q_start, q_end, self.params, robot=self.robot)
         return MotionPlan(float(motion.duration), q_end)
 
@@ -132,15 +145,17 @@ class MotionCheck:
     @staticmethod
     def grid_points(motion) -> int:
         """How many poses `follow` samples along `motion`."""
-        return path_points(float(motion.duration), _MAX_GRID_POINTS)
+        return path_points(float(motion.duration), MAX_GRID_POINTS)
 
     def follow(self, motion, op: str) -> MotionPlan:
         """`motion` followed through IK in the start posture, on a fine time grid: refused
-        where it leaves the workspace or a limit, or flips the wrist."""
+        where it leaves the workspace or a limit, or flips the wrist, or where the joints it
+        is followed through break the cell's envelope."""
         duration = float(motion.duration)
         if duration == 0.0:
+            self.check_envelope(self.q_start[None], op)
             return MotionPlan(0.0, self.q_start.copy())
-        times = path_times(duration, _MAX_GRID_POINTS)
+        times = path_times(duration, MAX_GRID_POINTS)
         track = track_joints(motion, times, self.q_start, robot=self.robot, tool=self.tool, base=self.base)
         keep = posture(track.flag)
         if track.first_invalid is not None:
@@ -159,4 +174,5 @@ class MotionCheck:
                 f"the move in posture {keep}; move off it first (e.g. mvj with J5 away from 0) "
                 "or use mov",
             )
+        self.check_envelope(track.q, op)
         return MotionPlan(duration, track.q[-1].copy())

@@ -56,6 +56,7 @@ from armhand.arm.simulator.motion_planning import (
 )
 from armhand.arm.simulator.variables import PoseValue, SystemValues, Variables
 from armhand.kinematics import RV2A, MotionParams, default_rv2a, matrix_to_xyzabc
+from armhand.kinematics.motion import timing_of
 
 __all__ = ["INITIAL_Q", "CR1Controller", "ControllerSnapshot", "MotionRecord"]
 
@@ -308,7 +309,8 @@ class CR1Controller:
             planner = plan_pose_move if statement.kind == "MOV" else plan_linear_move
             plan = planner(self.robot, q_now, target.xyzabc, target.flag1, self.frames, self.params)
         self.motions.append(MotionRecord(plan.kind, now, plan.duration))
-        self._motion = RunningMotion(plan, now, self.params.t_dec)
+        # STOP brakes over the arm's own deceleration time (its timing, under this ACCEL).
+        self._motion = RunningMotion(plan, now, timing_of(self.robot).ramp_times(self.params)[1])
         self.update(now)  # a zero-length move is over at once
 
 

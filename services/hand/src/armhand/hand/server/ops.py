@@ -3,13 +3,17 @@ command's reply struct (the lease ops are the skeleton's).
 
 Every command is checked before the wire: a refused move sends nothing. A move that the
 board took is announced `accepted` (its ms, channels and clamped joints), then `started`;
-the poller's `done` or a stop's `stopped` ends it."""
+the poller's `done` or a stop's `stopped` ends it.
+
+A timed move (ms > 0, or a start_at) of a servo with no known position is refused
+`not_ready`: the board would ignore its time and the servo would jump. `home` positions
+every servo first, with one move without a time."""
 
 from __future__ import annotations
 
 import asyncio
 import math
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Iterable, Mapping
 
 import numpy as np
 
@@ -49,8 +53,11 @@ class HandOps:
             self._accepted("move", {}, 0, clamped)
             return msg.HandMoveReply(clamped=clamped, ms=0)
         ms = self.default_ms if command.ms is None else command.ms
+        timed = ms > 0 or command.start_at is not None
         self.line.require()
+        self._require_positioned(check.pulses, timed)
         await self._gate(command.mode)
+        self._require_positioned(check.pulses, timed)  # the board may have been lost while it waited
         await self._send("move", GroupMove.from_pulses(check.pulses, time_ms=ms), clamped, command.start_at)
         return msg.HandMoveReply(clamped=clamped, ms=ms)
 
@@ -67,9 +74,25 @@ class HandOps:
                     "out_of_range", f"channel {channel} ({joint}): {pulse} us asked, its servo takes {lo}..{hi} us"
                 )
         self.line.require()
+        self._require_positioned(pulses, command.ms > 0)
         await self._gate(None)
         await self._send("move_pulses", GroupMove.from_pulses(pulses, time_ms=command.ms), [])
         return msg.HandMoveReply(ms=command.ms)
+
+    async def home(self, command: msg.HandHome) -> msg.HandHomeReply:
+        home = self.cal.home_deg
+        pulses = self.cal.check_joints(home).pulses  # checked when the calibration was loaded
+        self.line.require()
+        await self._gate(command.mode)
+        positioned = self.model.servos(self.model.unpositioned & set(pulses))
+        ms = self.model.travel_ms(pulses)
+        await self._send("home", GroupMove.from_pulses(pulses), [], hold_ms=ms)
+        return msg.HandHomeReply(q=home.tolist(), channels=sorted(pulses), positioned=positioned, ms=ms)
+
+    def _require_positioned(self, channels: Iterable[int], timed: bool) -> None:
+        unknown = self.model.unpositioned.intersection(channels)
+        if timed and unknown:
+            raise Refused("not_ready", msg.unpositioned_refusal(self.model.servos(unknown)) + "; nothing was sent")
 
     async def _gate(self, mode: str | None) -> None:
         """mode None refuses while moving; 'wait' waits for the move to end; 'now' goes
@@ -87,17 +110,21 @@ class HandOps:
             return
         raise Refused("busy", "the hand is moving; send mode 'now' to pre-empt the move or 'wait' to queue after it")
 
-    async def _send(self, op: str, move: GroupMove, clamped: list[msg.Clamped], start_at: float | None = None) -> None:
+    async def _send(self, op: str, move: GroupMove, clamped: list[msg.Clamped], start_at: float | None = None,
+                    *, hold_ms: int = 0) -> None:
+        """`hold_ms`: a move without a time, which the servos make at their own speed in up to that long."""
         moving = await self.line.send_move(move, start_at)
         pulses = {servo.channel: servo.pulse_us for servo in move.servos}
-        self.model.move_sent(op, pulses, moving, asyncio.get_running_loop().time())
-        ms = move.time_ms or 0
-        self._accepted(op, pulses, ms, clamped)
-        self._emit("started", f"{op}: {len(move.servos)} servos in {ms} ms", op=op,
+        self.model.move_sent(op, pulses, moving, asyncio.get_running_loop().time(), hold_ms=hold_ms)
+        ms = move.time_ms or hold_ms
+        untimed = move.time_ms is None
+        self._accepted(op, pulses, ms, clamped, untimed=untimed)
+        self._emit("started", f"{op}: {_servos_in(len(move.servos), ms, untimed)}", op=op,
                    data={"ms": ms, "channels": list(pulses)})
 
-    def _accepted(self, op: str, pulses: Mapping[int, int], ms: int, clamped: list[msg.Clamped]) -> None:
-        what = f"{len(pulses)} servos in {ms} ms" if pulses else "every joint left where it is"
+    def _accepted(self, op: str, pulses: Mapping[int, int], ms: int, clamped: list[msg.Clamped], *,
+                  untimed: bool = False) -> None:
+        what = _servos_in(len(pulses), ms, untimed) if pulses else "every joint left where it is"
         self._emit("accepted", f"{op}: {what}", op=op,
                    data={"ms": ms, "channels": list(pulses), "clamped": [_plain(c) for c in clamped]})
 
@@ -122,10 +149,12 @@ class HandOps:
     async def get_state(self, _command: msg.HandGetState) -> msg.HandStateReply:
         state = self.model.to_state(connected=self.line.connected, fault=self.line.fault)
         return msg.HandStateReply(connected=state.connected, moving=state.moving, q=state.q, pw=state.pw,
-                                  fault=state.fault)
+                                  fault=state.fault, unpositioned=state.unpositioned,
+                                  unpositioned_joints=state.unpositioned_joints)
 
     async def limits(self, _command: msg.HandLimits) -> msg.HandLimitsReply:
-        return msg.HandLimitsReply(lo=self.cal.usable_lo.tolist(), hi=self.cal.usable_hi.tolist())
+        return msg.HandLimitsReply(lo=self.cal.usable_lo.tolist(), hi=self.cal.usable_hi.tolist(),
+                                   home=self.cal.home_deg.tolist())
 
     async def _wait_idle(self, timeout_s: float) -> None:
         try:
@@ -133,6 +162,12 @@ class HandOps:
                 await self.model.idle.wait()
         except TimeoutError:
             raise Refused("timeout", f"the hand was still moving after {timeout_s} s") from None
+
+
+def _servos_in(count: int, ms: int, untimed: bool) -> str:
+    if untimed:
+        return f"{count} servos without a time (up to {ms} ms at their own speed)"
+    return f"{count} servos in {ms} ms"
 
 
 def _plain(clamped: msg.Clamped) -> dict[str, float]:

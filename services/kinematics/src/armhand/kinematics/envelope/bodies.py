@@ -49,6 +49,11 @@ class BodyModel:
         self._a = np.asarray(arm.dh_a)
         self._d = np.asarray(arm.dh_d)
         self._offset = np.asarray(arm.theta_offset)
+        # What the compiled check reads: per joint (alpha rad, a, d, theta offset deg), and
+        # the palm frame relative to the flange frame {6}.
+        self.dh_rows = np.ascontiguousarray(np.column_stack([self._alpha, self._a, self._d, self._offset]))
+        self.flange = np.ascontiguousarray(arm.flange, dtype=np.float64)
+        self.flange_palm = np.ascontiguousarray(arm.flange @ hand.handhub, dtype=np.float64)
 
     # -- the chains -----------------------------------------------------------------------
 
@@ -88,16 +93,11 @@ class BodyModel:
 
     # -- capsules -------------------------------------------------------------------------
 
-    def capsules(self, q: FloatArray, J: FloatArray, base: FloatArray) -> Capsules:
-        """Capsules for arm poses q (N, 6) and hand postures J (M, 4, 5)."""
-        (o1, o2, o3, e, o4), flange = self.arm_chain(q, base)
-        chain = [o1, o2, o3, e, o4, flange[:, :3, 3]]
+    def hand_segments(self, J: FloatArray) -> tuple[FloatArray, FloatArray, tuple[str, ...], NDArray[np.int64]]:
+        """The hand's segments in the palm frame for postures J (M, 4, 5): ends (M*H, 3),
+        posture-major, with each one's body and posture. Per posture: the palm (flange ->
+        palm origin), the knuckles (index base -> little base), then three phalanges a finger."""
         m = J.shape[0]
-        arm_a = np.stack(chain[:-1], axis=1)  # (N, 5, 3): shoulder, upper arm, elbow, forearm, wrist
-        arm_b = np.stack(chain[1:], axis=1)
-
-        # The hand's segments in the palm frame, per posture: palm (flange -> palm origin),
-        # knuckles (index base -> little base), then three phalanges per finger.
         bases = self.hand.bases[:, :3, 3]
         flange_in_palm = np.linalg.inv(self.hand.handhub)[:3, 3]
         joints = self.hand_points(J)  # finger -> (M, 4, 3)
@@ -109,17 +109,27 @@ class BodyModel:
                 starts.append(points[:, k])
                 ends.append(points[:, k + 1])
                 hand_body.append(finger)
-        local_a = np.stack(starts, axis=1).reshape(-1, 3)  # (M*H, 3)
+        local_a = np.stack(starts, axis=1).reshape(-1, 3)
         local_b = np.stack(ends, axis=1).reshape(-1, 3)
+        posture = np.repeat(np.arange(m), len(hand_body))
+        return local_a, local_b, tuple(hand_body * m), posture
+
+    def capsules(self, q: FloatArray, J: FloatArray, base: FloatArray) -> Capsules:
+        """Capsules for arm poses q (N, 6) and hand postures J (M, 4, 5)."""
+        (o1, o2, o3, e, o4), flange = self.arm_chain(q, base)
+        chain = [o1, o2, o3, e, o4, flange[:, :3, 3]]
+        arm_a = np.stack(chain[:-1], axis=1)  # (N, 5, 3): shoulder, upper arm, elbow, forearm, wrist
+        arm_b = np.stack(chain[1:], axis=1)
+        local_a, local_b, hand_body, hand_posture = self.hand_segments(J)
         palm = flange @ self.hand.handhub  # (N, 4, 4)
         R, t = palm[:, :3, :3], palm[:, None, :3, 3]
         hand_a = np.swapaxes(R @ local_a.T, 1, 2) + t  # (N, M*H, 3)
         hand_b = np.swapaxes(R @ local_b.T, 1, 2) + t
-        h = len(hand_body)
-        radius = np.array([self.radii[name] for name in ARM_LINKS] + [self.radii[name] for name in hand_body] * m)
-        posture = np.concatenate([np.full(len(ARM_LINKS), -1), np.repeat(np.arange(m), h)])
+        bodies = (*ARM_LINKS, *hand_body)
+        radius = np.array([self.radii[name] for name in bodies])
+        posture = np.concatenate([np.full(len(ARM_LINKS), -1), hand_posture])
         return Capsules(np.concatenate([arm_a, hand_a], axis=1), np.concatenate([arm_b, hand_b], axis=1),
-                        radius, (*ARM_LINKS, *(hand_body * m)), posture)
+                        radius, bodies, posture)
 
 
 def _dh(alpha: float, a: float, theta: FloatArray, d: float) -> FloatArray:

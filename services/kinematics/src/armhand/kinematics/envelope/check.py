@@ -3,18 +3,39 @@ anywhere along a sampled arm path, with the hand in any of the postures it may h
 
 from __future__ import annotations
 
+import dataclasses
+import functools
 from dataclasses import dataclass
 from os import PathLike
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .bodies import BodyModel
+from . import _envelope_kernels as _kernels
+from .bodies import ARM_LINKS, BodyModel
+from .sampling import lever_arms, sample_joint_path
 from .volumes import Volume, Workspace
 
 FloatArray = NDArray[np.float64]
 
-__all__ = ["Envelope", "Violation"]
+__all__ = ["COARSE_STEP_MM", "FINE_STEP_MM", "Envelope", "HandSegments", "Violation", "segment_clearance"]
+
+# Path sampling for check_path: how far a body may move between two samples (mm).
+COARSE_STEP_MM = 60.0
+FINE_STEP_MM = 6.0
+
+
+@dataclass(frozen=True)
+class HandSegments:
+    """The hand's segments in the palm frame for some postures (`Envelope.hand`), with the
+    radius, body and posture (-1: an arm link) of every capsule the check looks at."""
+
+    postures: FloatArray  # (M, 4, 5)
+    a: FloatArray  # (M*H, 3)
+    b: FloatArray
+    radius: FloatArray  # (5 + M*H,): the arm's links first
+    body: tuple[str, ...]
+    posture: NDArray[np.int64]
 
 
 @dataclass(frozen=True)
@@ -64,60 +85,103 @@ class Envelope:
 
         return read_envelope(path)
 
-    def check(self, q_path: ArrayLike, postures: ArrayLike, base: ArrayLike | None = None) -> Violation | None:
-        """The first violation along q_path ((N, 6) or (6,)) with the hand in any of
-        `postures` ((M, 4, 5) or (4, 5); NaN joints count as 0), the arm's BASE `base`
-        (4x4, default identity); None if the whole path is clear."""
-        q = np.atleast_2d(np.asarray(q_path, dtype=np.float64))
+    @functools.cached_property
+    def levers(self) -> FloatArray:
+        return lever_arms(self.bodies)
+
+    @functools.cached_property
+    def _packed(self) -> tuple[NDArray[np.int64], FloatArray]:
+        volumes = self.volumes
+        kinds = np.array([v.kind for v in volumes], dtype=np.int64)
+        params = np.ascontiguousarray(np.array([v.params for v in volumes], dtype=np.float64).reshape(-1, 6))
+        return kinds, params
+
+    def hand(self, postures: ArrayLike) -> HandSegments:
+        """The hand's segments for `postures` ((M, 4, 5) or (4, 5); NaN joints count as 0),
+        ready for `check`: build them once for postures checked on several paths."""
         J = np.nan_to_num(np.asarray(postures, dtype=np.float64))
         J = J[None] if J.ndim == 2 else J
-        W0 = np.eye(4) if base is None else np.asarray(base, dtype=np.float64)
-        capsules = self.bodies.capsules(q, J, W0)
-        reach = capsules.radius + self.margin_mm
-        n = q.shape[0]
-        first, found = n, None
-        for volume in self.volumes:
-            shortfall = reach - _segment_clearance(volume, capsules.a, capsules.b, capsules.radius, reach)
-            hit = shortfall > 0.0  # (N, S)
-            rows = np.flatnonzero(hit.any(axis=1))
-            if rows.size == 0 or rows[0] >= first:
-                continue
-            pose = int(rows[0])
-            column = int(np.argmax(np.where(hit[pose], shortfall[pose], -np.inf)))
-            first, found = pose, (volume, column, float(shortfall[pose, column]))
-        if found is None:
+        a, b, body, posture = self.bodies.hand_segments(J)
+        names = (*ARM_LINKS, *body)
+        radius = np.array([self.bodies.radii[name] for name in names])
+        return HandSegments(J, np.ascontiguousarray(a), np.ascontiguousarray(b), radius, names,
+                            np.concatenate([np.full(len(ARM_LINKS), -1), posture]))
+
+    def check(self, q_path: ArrayLike, postures: ArrayLike | HandSegments, base: ArrayLike | None = None, *,
+              extra_mm: float = 0.0) -> Violation | None:
+        """The first violation along q_path ((N, 6) or (6,)) with the hand in any of
+        `postures` ((M, 4, 5) or (4, 5); NaN joints count as 0; or `hand(postures)`), the
+        arm's BASE `base` (4x4, default identity), keeping `extra_mm` more than the margin;
+        None if the whole path is clear."""
+        q = np.ascontiguousarray(np.atleast_2d(np.asarray(q_path, dtype=np.float64)))
+        hand = postures if isinstance(postures, HandSegments) else self.hand(postures)
+        W0 = np.eye(4) if base is None else np.ascontiguousarray(base, dtype=np.float64)
+        reach = hand.radius + (self.margin_mm + extra_mm)
+        kinds, params = self._packed
+        found = np.zeros(3)
+        bodies = self.bodies
+        first = _kernels.first_violation(q, bodies.dh_rows, W0, bodies.flange_palm, bodies.flange, hand.a, hand.b,
+                                         hand.radius, reach, kinds, params, found)
+        if first < 0:
             return None
-        volume, column, depth = found
-        a, b = capsules.a[first, column], capsules.b[first, column]
+        column, volume = int(found[0]), self.volumes[int(found[1])]
+        ends_a, ends_b = np.empty((len(hand.radius), 3)), np.empty((len(hand.radius), 3))
+        _kernels.segment_ends(q[first], bodies.dh_rows, W0, bodies.flange_palm, bodies.flange, hand.a, hand.b,
+                              ends_a, ends_b)
+        a, b = ends_a[column], ends_b[column]
         point = a if volume.clearance(a) <= volume.clearance(b) else b
-        posture = int(capsules.posture[column])
-        return Violation(volume.name, volume.describe(), capsules.body[column], first, n,
-                         (float(point[0]), float(point[1]), float(point[2])), depth, None if posture < 0 else posture)
+        posture = int(hand.posture[column])
+        return Violation(volume.name, volume.describe(), hand.body[column], first, q.shape[0],
+                         (float(point[0]), float(point[1]), float(point[2])), float(found[2]),
+                         None if posture < 0 else posture)
+
+    def warm(self) -> None:
+        """Load (on a cold cache: compile) the check's kernels now rather than on first use,
+        the refusal's too."""
+        hand = self.hand(np.zeros((4, 5)))
+        q = np.array([[0.0, 0.0, 90.0, 0.0, 0.0, 0.0]])
+        self.check(q, hand)
+        ends = np.empty((len(hand.radius), 3))
+        bodies = self.bodies
+        _kernels.segment_ends(q[0], bodies.dh_rows, np.eye(4), bodies.flange_palm, bodies.flange, hand.a, hand.b,
+                              ends, ends.copy())
+
+    def check_path(self, q_points: ArrayLike, postures: ArrayLike | HandSegments,
+                   base: ArrayLike | None = None) -> Violation | None:
+        """The first violation anywhere along the piecewise-linear joint path through
+        `q_points` ((K, 6): a joint move's two ends, or the joints a Cartesian path is
+        followed through), not only at its points: sampled so that no body moves more than
+        FINE_STEP_MM between samples, which are checked with half that more margin.
+
+        A coarse pass first (COARSE_STEP_MM apart, with half of both steps more margin)
+        settles a path that stays well clear. Any pose the fine pass refuses lies within half
+        a coarse step of a coarse sample that the coarse pass refuses too, so the fine pass
+        starts one coarse sample before the first one refused. The violation's pose index
+        counts fine samples along the whole path."""
+        q = np.atleast_2d(np.asarray(q_points, dtype=np.float64))
+        hand = postures if isinstance(postures, HandSegments) else self.hand(postures)
+        coarse = sample_joint_path(q, self.levers, COARSE_STEP_MM)
+        rough = self.check(coarse, hand, base, extra_mm=0.5 * (COARSE_STEP_MM + FINE_STEP_MM))
+        if rough is None:
+            return None
+        fine = sample_joint_path(q, self.levers, FINE_STEP_MM)
+        skip = 0 if len(coarse) <= 1 else (max(rough.pose_index - 1, 0) * (len(fine) - 1)) // (len(coarse) - 1)
+        violation = self.check(fine[skip:], hand, base, extra_mm=0.5 * FINE_STEP_MM)
+        if violation is None:
+            return None
+        return dataclasses.replace(violation, pose_index=violation.pose_index + skip, poses=len(fine))
 
 
-# A capsule near a box or cylinder is sampled at most this finely along its axis.
-_MAX_SAMPLES = 128
-
-
-def _segment_clearance(volume: Volume, a: FloatArray, b: FloatArray, radius: FloatArray,
-                       reach: FloatArray) -> FloatArray:
-    """A lower bound of each segment's least clearance (N, S): exact where the volume's
-    clearance is concave along the segment; elsewhere from samples every half radius (the
-    clearance changes by at most the distance moved, so half the spacing is subtracted)."""
-    if volume.ends_suffice:
-        return np.minimum(volume.clearance(a), volume.clearance(b))
-    half = 0.5 * np.linalg.norm(b - a, axis=-1)
-    bound = volume.clearance(0.5 * (a + b)) - half  # no point of the segment is nearer than this
-    near = np.nonzero(bound < reach)
-    if near[0].size == 0:
-        return bound
-    sa, sb = a[near], b[near]
-    r = np.broadcast_to(radius, bound.shape)[near]
-    length = 2.0 * half[near]
-    count = int(min(_MAX_SAMPLES, max(2, int(np.ceil(np.max(length / (0.5 * r)))) + 1)))
-    t = np.linspace(0.0, 1.0, count)
-    samples = sa[:, None, :] + t[None, :, None] * (sb - sa)[:, None, :]
-    fine = np.min(volume.clearance(samples), axis=1) - 0.5 * length / (count - 1)
-    refined = bound.copy()
-    refined[near] = np.maximum(bound[near], fine)
-    return refined
+def segment_clearance(volume: Volume, a: ArrayLike, b: ArrayLike, radius: ArrayLike, reach: ArrayLike) -> FloatArray:
+    """A lower bound of each segment's least clearance from `volume` (segments a, b of any
+    shape (..., 3), radius and reach broadcast to (...)), as the check computes it: exact
+    where the volume's clearance is concave along the segment, else from samples every half
+    radius, refined only where the crude bound is within `reach`."""
+    a, b = np.asarray(a, dtype=np.float64), np.asarray(b, dtype=np.float64)
+    shape = a.shape[:-1]
+    flat_a, flat_b = np.ascontiguousarray(a.reshape(-1, 3)), np.ascontiguousarray(b.reshape(-1, 3))
+    r = np.ascontiguousarray(np.broadcast_to(radius, shape).reshape(-1), dtype=np.float64)
+    reach_flat = np.ascontiguousarray(np.broadcast_to(reach, shape).reshape(-1), dtype=np.float64)
+    out = np.empty(flat_a.shape[0])
+    _kernels.segment_clearances(volume.kind, np.ascontiguousarray(volume.params), flat_a, flat_b, r, reach_flat, out)
+    return out.reshape(shape)

@@ -5,7 +5,9 @@ entering it (`clearance`, negative inside). A keep-out volume is entered when a 
 clearance drops below the body's radius; the workspace is the one keep-in volume, and
 leaving it counts as entering its outside. Where the clearance is concave along a line (a
 half-space, the workspace), a segment's least clearance is at one of its ends:
-`ends_suffice` says so, and the check then needs no points in between."""
+`ends_suffice` says so, and the check then needs no points in between.
+
+`kind` and `params` are the volume as the compiled check reads it (_envelope_kernels)."""
 
 from __future__ import annotations
 
@@ -13,6 +15,8 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
+
+from ._envelope_kernels import KIND_BOX, KIND_CYLINDER, KIND_HALF_SPACE, KIND_WORKSPACE
 
 FloatArray = NDArray[np.float64]
 
@@ -29,6 +33,12 @@ class HalfSpace:
     name: str
     normal: FloatArray  # unit (3,)
     offset: float
+
+    kind = KIND_HALF_SPACE
+
+    @property
+    def params(self) -> FloatArray:
+        return np.array([*self.normal, self.offset, 0.0, 0.0])
 
     def clearance(self, points: FloatArray) -> FloatArray:
         return points @ self.normal - self.offset
@@ -49,6 +59,12 @@ class Box:
     name: str
     lo: FloatArray
     hi: FloatArray
+
+    kind = KIND_BOX
+
+    @property
+    def params(self) -> FloatArray:
+        return np.concatenate([self.lo, self.hi])
 
     def clearance(self, points: FloatArray) -> FloatArray:
         below = self.lo - points
@@ -75,6 +91,12 @@ class Cylinder:
     z_lo: float
     z_hi: float
 
+    kind = KIND_CYLINDER
+
+    @property
+    def params(self) -> FloatArray:
+        return np.array([*self.center, self.radius, self.z_lo, self.z_hi, 0.0])
+
     def clearance(self, points: FloatArray) -> FloatArray:
         radial = np.sqrt(np.sum((points[..., :2] - self.center) ** 2, axis=-1)) - self.radius
         axial = np.maximum(self.z_lo - points[..., 2], points[..., 2] - self.z_hi)
@@ -95,6 +117,12 @@ class Workspace:
     lo: FloatArray
     hi: FloatArray
     name: str = "workspace"
+
+    kind = KIND_WORKSPACE
+
+    @property
+    def params(self) -> FloatArray:
+        return np.concatenate([self.lo, self.hi])
 
     def clearance(self, points: FloatArray) -> FloatArray:
         return np.min(np.minimum(points - self.lo, self.hi - points), axis=-1)

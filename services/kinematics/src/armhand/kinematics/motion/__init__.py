@@ -5,15 +5,20 @@ needs predicted durations). Units: degrees, mm, seconds.
 
 The model (the CR1's SPD, OVRD, JOVRD and ACCEL semantics) and its assumptions:
 
+- **Timing of the arm** (``MotionTiming``, ``timing.py``): each joint's top speed, the ramp
+  times at ACCEL 100 (nominally 0.2 s) and a settling time; nominal values from the manual
+  unless the arm object carries a calibration (``timed_arm``, a TOML overlay written by
+  `armhand calibrate arm-timing`; ``timing_fit`` is the fit).
 - **Profile.** Every move follows one trapezoidal velocity profile over its path: it ramps
-  from standstill to cruise speed in ``t_acc = 0.2 s * 100 / ACCEL_acc`` and from cruise to
-  standstill in ``t_dec = 0.2 s * 100 / ACCEL_dec``, i.e. constant acceleration and
+  from standstill to cruise speed in ``t_acc = accel_s * 100 / ACCEL_acc`` and from cruise to
+  standstill in ``t_dec = decel_s * 100 / ACCEL_dec``, i.e. constant acceleration and
   deceleration rates (cruise speed / ramp time). Ramp times do not depend on OVRD or
   distance. A move too short to reach cruise speed is a triangle: the same rates, a lower
   peak speed, shorter ramps (``peak = sqrt(2 D v / (t_acc + t_dec))``).
-  A long move takes ``D / v + (t_acc + t_dec) / 2``.
+  A long move takes ``D / v + (t_acc + t_dec) / 2``, and then ``settle_s`` (the arm holds
+  the target) before the controller's RUN bit clears: ``duration`` includes it.
 - **MOV / MVJ** (joint interpolation, ``plan_mov``): joint j may go at
-  ``max_speed_j x JOVRD% x OVRD%``; the joint needing the longest time at its speed sets the
+  ``joint_speed_j x JOVRD% x OVRD%``; the joint needing the longest time at its speed sets the
   cruise time, and all joints follow the same normalised profile, so they start and stop
   together. The tool path is not a line. For a pose target the end joints are those the
   controller picks (``RV2A.ik_best``: the given FL1, or least joint travel).
@@ -35,7 +40,8 @@ The model (the CR1's SPD, OVRD, JOVRD and ACCEL semantics) and its assumptions:
   cannot follow. ``path_times`` is the controller's sampling grid (every 4 ms).
 
 Not modelled: the controller's internal speed limiting near singularities, jerk limits,
-path blending (CNT), and servo lag; ``duration`` is the commanded profile's length.
+path blending (CNT), and servo lag; ``duration`` is the commanded profile's length plus the
+settling.
 """
 
 from .cartesian_motion import ARC_KINDS, CartesianMotion, MotionSequence, plan_arc, plan_mvs
@@ -44,6 +50,7 @@ from .joint_motion import JointMotion, plan_mov
 from .params import MotionParams
 from .paths import ArcPath, LinePath, OrientationKeys
 from .profile import TrapezoidProfile
+from .timing import MotionTiming, TimedRV2A, load_timing, timed_arm, timing_of
 from .tracking import GRID_STEP_S, MAX_JUMP_DEG, JointTrack, path_points, path_times, track_joints
 
 __all__ = [
@@ -58,14 +65,19 @@ __all__ = [
     "LinePath",
     "MotionParams",
     "MotionSequence",
+    "MotionTiming",
     "OrientationKeys",
+    "TimedRV2A",
     "TrapezoidProfile",
     "duration",
+    "load_timing",
     "path_points",
     "path_times",
     "plan",
     "plan_arc",
     "plan_mov",
     "plan_mvs",
+    "timed_arm",
+    "timing_of",
     "track_joints",
 ]

@@ -12,6 +12,7 @@ from ..transforms import as_transform, matrix_to_xyzabc, transform_error
 from .params import DEFAULT_PARAMS, MotionParams
 from .paths import ArcPath, LinePath, OrientationKeys, angle_on_circle, circle_through, pose_at
 from .profile import TrapezoidProfile
+from .timing import MotionTiming, timing_of
 
 FloatArray = NDArray[np.float64]
 
@@ -25,14 +26,17 @@ _SAME_ORIENTATION_RAD = 1e-9
 
 @dataclass(frozen=True)
 class CartesianMotion:
-    """A tool path run with a trapezoidal profile over its parameter s in [0, 1]."""
+    """A tool path run with a trapezoidal profile over its parameter s in [0, 1], then
+    ``settle_s`` at the end before the controller reports the move over."""
 
     path: LinePath | ArcPath
     profile: TrapezoidProfile  # over s
+    settle_s: float = 0.0
 
     @property
     def duration(self) -> float:
-        return self.profile.duration
+        """Seconds the controller reports the move running: the profile, then the settling."""
+        return self.profile.duration + self.settle_s
 
     @property
     def kind(self) -> str:
@@ -49,7 +53,8 @@ class CartesianMotion:
 
 @dataclass(frozen=True)
 class MotionSequence:
-    """Moves run back to back (each stops before the next starts), e.g. approach + arc."""
+    """Moves run back to back (each stops before the next starts), e.g. approach + arc; the
+    settling comes once, after the last."""
 
     motions: tuple[CartesianMotion, ...]
 
@@ -76,14 +81,18 @@ class MotionSequence:
         return matrix_to_xyzabc(self.sample(t))
 
 
-def _timed(path: LinePath | ArcPath, params: MotionParams, max_spd: float | None) -> CartesianMotion:
-    """Run ``path`` as fast as both the linear speed and the rotation speed allow."""
+def timed_path(path: LinePath | ArcPath, params: MotionParams, max_spd: float | None, timing: MotionTiming,
+           last: bool = True) -> CartesianMotion:
+    """Run ``path`` as fast as both the linear speed and the rotation speed allow; the
+    ``last`` part of a move settles at its end."""
+    t_acc, t_dec = timing.ramp_times(params)
     linear_rate = path.length / params.linear_speed(max_spd)  # seconds per unit s at cruise
     rotation_rate = path.orientation.max_rate() / math.radians(params.rotation_speed())
     seconds_per_unit = max(linear_rate, rotation_rate)
-    if seconds_per_unit == 0.0:
-        return CartesianMotion(path, TrapezoidProfile(0.0, 1.0, params.t_acc, params.t_dec))
-    return CartesianMotion(path, TrapezoidProfile(1.0, 1.0 / seconds_per_unit, params.t_acc, params.t_dec))
+    if seconds_per_unit == 0.0:  # nothing to do: over at once, no settling
+        return CartesianMotion(path, TrapezoidProfile(0.0, 1.0, t_acc, t_dec))
+    profile = TrapezoidProfile(1.0, 1.0 / seconds_per_unit, t_acc, t_dec)
+    return CartesianMotion(path, profile, timing.settle_s if last else 0.0)
 
 
 def _max_spd(robot) -> float | None:
@@ -91,9 +100,10 @@ def _max_spd(robot) -> float | None:
 
 
 def plan_mvs(T_from: ArrayLike, T_to: ArrayLike, params: MotionParams = DEFAULT_PARAMS, robot=None) -> CartesianMotion:
-    """Straight-line move between tool poses (4x4 or MELFA vectors); ``robot`` caps SPD at its max_spd."""
+    """Straight-line move between tool poses (4x4 or MELFA vectors); ``robot`` caps SPD at its
+    max_spd and gives the timing (``timing_of``)."""
     path = LinePath.between(as_transform(T_from, what="T_from"), as_transform(T_to, what="T_to"))
-    return _timed(path, params, _max_spd(robot))
+    return timed_path(path, params, _max_spd(robot), timing_of(robot))
 
 
 def _arc_path(kind: str, T1: FloatArray, T2: FloatArray, T3: FloatArray) -> ArcPath:
@@ -150,10 +160,10 @@ def plan_arc(
         raise ValueError(f"unknown arc kind {kind!r}; expected one of {ARC_KINDS}")
     T0 = as_transform(T_start, what="T_start")
     T1, T2, T3 = (as_transform(P, what=name) for P, name in ((P1, "P1"), (P2, "P2"), (P3, "P3")))
-    max_spd = _max_spd(robot)
+    max_spd, timing = _max_spd(robot), timing_of(robot)
     motions = []
     dp, dr = transform_error(T0, T1)
     if dp > _SAME_POSITION_MM or dr > _SAME_ORIENTATION_RAD:
-        motions.append(_timed(LinePath.between(T0, T1), params, max_spd))
-    motions.append(_timed(_arc_path(kind, T1, T2, T3), params, max_spd))
+        motions.append(timed_path(LinePath.between(T0, T1), params, max_spd, timing, last=False))
+    motions.append(timed_path(_arc_path(kind, T1, T2, T3), params, max_spd, timing))
     return MotionSequence(tuple(motions))

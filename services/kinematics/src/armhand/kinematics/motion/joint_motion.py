@@ -10,6 +10,7 @@ from numpy.typing import ArrayLike, NDArray
 from ..arm import default_rv2a
 from .params import DEFAULT_PARAMS, MotionParams
 from .profile import TrapezoidProfile
+from .timing import MotionTiming, timing_of
 
 FloatArray = NDArray[np.float64]
 
@@ -18,15 +19,18 @@ FloatArray = NDArray[np.float64]
 class JointMotion:
     """A joint move from ``q_from`` to ``q_to``: every joint follows the same normalised
     trapezoid ``s(t)`` in [0, 1], so all start and stop together; the profile's cruise speed
-    is that of the slowest joint (largest |dq| / allowed speed)."""
+    is that of the slowest joint (largest |dq| / allowed speed). After the profile the arm
+    holds the target for ``settle_s`` before the controller reports the move over."""
 
     q_from: FloatArray
     q_to: FloatArray
     profile: TrapezoidProfile  # over s in [0, 1]
+    settle_s: float = 0.0
 
     @property
     def duration(self) -> float:
-        return self.profile.duration
+        """Seconds the controller reports the move running: the profile, then the settling."""
+        return self.profile.duration + self.settle_s
 
     @property
     def kind(self) -> str:
@@ -46,8 +50,8 @@ class JointMotion:
 def plan_mov(q_from: ArrayLike, q_to: ArrayLike, params: MotionParams = DEFAULT_PARAMS, robot=None) -> JointMotion:
     """Joint-interpolated move between joint vectors (degrees).
 
-    ``robot`` (an RV2A; default the packaged RV-2A) gives the joint speed limits; each joint
-    may go at its maximum x JOVRD% x OVRD%, and the slowest joint sets the time.
+    ``robot`` (an RV2A; default the packaged RV-2A) gives the timing (``timing_of``): each
+    joint may go at its top speed x JOVRD% x OVRD%, and the slowest joint sets the time.
     """
     robot = default_rv2a() if robot is None else robot
     q_from = np.array(q_from, dtype=np.float64)
@@ -56,13 +60,18 @@ def plan_mov(q_from: ArrayLike, q_to: ArrayLike, params: MotionParams = DEFAULT_
         raise ValueError("plan_mov needs two joint vectors of 6 angles")
     if not (np.isfinite(q_from).all() and np.isfinite(q_to).all()):
         raise ValueError("joint vectors must be finite")
-    speeds = params.joint_speeds(robot.max_speed)
-    slowest_time = float((np.abs(q_to - q_from) / speeds).max())
-    # Normalised path: distance 1 covered at cruise speed 1 / slowest_time.
-    if slowest_time == 0.0:
-        profile = TrapezoidProfile(0.0, 1.0, params.t_acc, params.t_dec)
-    else:
-        profile = TrapezoidProfile(1.0, 1.0 / slowest_time, params.t_acc, params.t_dec)
+    profile, settle = joint_profile(q_from, q_to, params, timing_of(robot))
     q_from.setflags(write=False)
     q_to.setflags(write=False)
-    return JointMotion(q_from, q_to, profile)
+    return JointMotion(q_from, q_to, profile, settle)
+
+
+def joint_profile(q_from: FloatArray, q_to: FloatArray, params: MotionParams,
+                  timing: MotionTiming) -> tuple[TrapezoidProfile, float]:
+    """The normalised profile (distance 1) of a joint move and its settling time."""
+    t_acc, t_dec = timing.ramp_times(params)
+    slowest_time = float((np.abs(q_to - q_from) / timing.joint_speeds(params)).max())
+    # Normalised path: distance 1 covered at cruise speed 1 / slowest_time.
+    if slowest_time == 0.0:  # nothing to do: over at once, no settling
+        return TrapezoidProfile(0.0, 1.0, t_acc, t_dec), 0.0
+    return TrapezoidProfile(1.0, 1.0 / slowest_time, t_acc, t_dec), timing.settle_s

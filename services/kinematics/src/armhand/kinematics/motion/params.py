@@ -20,7 +20,7 @@ class MotionParams:
     - ``ovrd``: override, % of everything (1..100).
     - ``jovrd``: joint override, % of each joint's maximum speed in joint moves (1..100).
     - ``acc`` / ``dec``: ACCEL percentages (1..400); the time to reach / leave full speed is
-      ``0.2 s * 100 / value``.
+      ``ramp * 100 / value``, ramp = the arm's (``MotionTiming``; nominally 0.2 s).
     - ``rot_spd``: *model assumption*, not a controller setting: the fastest the tool's
       orientation turns in a Cartesian move, deg/s before OVRD (default 180). The manual does
       not say how a move that is mostly rotation is timed; this keeps it finite.
@@ -45,12 +45,13 @@ class MotionParams:
 
     @property
     def t_acc(self) -> float:
-        """Seconds from standstill to full speed."""
+        """Seconds from standstill to full speed at the nominal ramp (0.2 s at ACCEL 100); the
+        motion model takes the arm's own from its timing (``MotionTiming.ramp_times``)."""
         return _ACCEL_TIME_AT_100 * 100.0 / self.acc
 
     @property
     def t_dec(self) -> float:
-        """Seconds from full speed to standstill."""
+        """Seconds from full speed to standstill at the nominal ramp (see ``t_acc``)."""
         return _ACCEL_TIME_AT_100 * 100.0 / self.dec
 
     def linear_speed(self, max_spd: float | None = None) -> float:
@@ -63,7 +64,8 @@ class MotionParams:
         return self.rot_spd * self.ovrd / 100.0
 
     def joint_speeds(self, max_speed: ArrayLike) -> NDArray[np.float64]:
-        """Per-joint speed limits of a joint move, deg/s: max x JOVRD% x OVRD%."""
+        """Per-joint speed limits of a joint move, deg/s: max x JOVRD% x OVRD% (the motion
+        model uses ``MotionTiming.joint_speeds``, the same rule on the arm's top speeds)."""
         return np.asarray(max_speed, dtype=np.float64) * (self.jovrd / 100.0) * (self.ovrd / 100.0)
 
 
