@@ -13,7 +13,6 @@ from armhand.hand.calibrate.calibration_writer import (
     Calibrated,
     CalibrationWriteError,
     calibrated_text,
-    write_atomically,
 )
 from armhand.hand.calibrate.hand_link import HandLink, LeaseRefused
 from armhand.hand.calibrate.session import STEPS_US, CalibrationSession
@@ -21,6 +20,7 @@ from armhand.hand.calibration import CalibrationError, HandCalibration, JointCal
 from armhand.hand.calibration_file import DEFAULT_CALIBRATION_RESOURCE, load_calibration
 from armhand.hand.joint_matrix import JointId
 from armhand.runtime import Node, NoService, RequestTimeout, logs
+from armhand.runtime.files import write_atomically
 from armhand.runtime.terminal import Keyboard, NotATerminal, Screen
 from armhand.runtime.zenoh_config import config_from_args, identity_from_args, keys_from_args
 

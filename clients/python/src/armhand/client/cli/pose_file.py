@@ -10,13 +10,13 @@ pose may differ) and written in one step."""
 
 from __future__ import annotations
 
-import os
 import re
-import tempfile
 import tomllib
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
+
+from armhand.runtime.files import write_atomically
 
 __all__ = ["NAME", "PoseFileError", "pose_names", "save_pose"]
 
@@ -82,7 +82,7 @@ def save_pose(path: Path, name: str, q: Sequence[float], note: str | None = None
         raise PoseFileError(f"{path}: saving {name!r} on its own line would make the file invalid ({error}): "
                             "nothing saved") from None
     _check(before, after, name, q, path)
-    _write(path, result)
+    write_atomically(path, result)
     return outcome
 
 
@@ -96,17 +96,3 @@ def _check(before: dict[str, Any], after: dict[str, Any], name: str, q: Sequence
     expected["poses"] = {**before.get("poses", {}), name: written}
     if after != expected:
         raise PoseFileError(f"{path}: saving {name!r} would change more than that pose: nothing saved")
-
-
-def _write(path: Path, text: str) -> None:
-    mode = path.stat().st_mode & 0o777
-    handle, temporary = tempfile.mkstemp(prefix=".cell-", suffix=".toml", dir=path.parent)
-    try:
-        with os.fdopen(handle, "w", encoding="utf-8") as stream:
-            stream.write(text)
-        os.chmod(temporary, mode)
-        os.replace(temporary, path)
-    except BaseException:
-        if os.path.exists(temporary):
-            os.unlink(temporary)
-        raise

@@ -14,9 +14,7 @@ to the nearest usable angle, and the change is reported: the `home` op must stay
 from __future__ import annotations
 
 import math
-import os
 import re
-import tempfile
 import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -29,7 +27,7 @@ from armhand.hand.calibration import CalibrationError
 from armhand.hand.calibration_file import calibration_from_mapping
 from armhand.hand.joint_matrix import JointId, as_joint_matrix
 
-__all__ = ["Calibrated", "CalibrationWriteError", "calibrated_text", "write_atomically"]
+__all__ = ["Calibrated", "CalibrationWriteError", "calibrated_text"]
 
 _HEADER = re.compile(r"^\s*\[")
 _JOINT_HEADER = re.compile(r"^\s*\[\[\s*joint\s*\]\]\s*(#.*)?$")
@@ -203,20 +201,3 @@ def _check(base: str, text: str, joints: Mapping[JointId, Calibrated], source: s
         calibration_from_mapping(after, source=source)
     except CalibrationError as error:
         raise CalibrationWriteError(f"the new calibration is not valid: {error}") from None
-
-
-def write_atomically(path: str, text: str) -> None:
-    """Replace `path` in one step (a crash leaves the old file or the new one, never half),
-    keeping an existing file's permissions."""
-    directory = os.path.dirname(os.path.abspath(path))
-    mode = os.stat(path).st_mode & 0o777 if os.path.exists(path) else 0o644
-    handle, temporary = tempfile.mkstemp(prefix=".calibration-", suffix=".toml", dir=directory)
-    try:
-        with os.fdopen(handle, "w", encoding="utf-8") as stream:
-            stream.write(text)
-        os.chmod(temporary, mode)
-        os.replace(temporary, path)
-    except BaseException:
-        if os.path.exists(temporary):
-            os.unlink(temporary)
-        raise
