@@ -1,5 +1,5 @@
 """Shared test setup: the run's directory of role venvs, the markers that choose an xdist
-worker, and a free loopback Zenoh endpoint."""
+worker or start a test early, and a free loopback Zenoh endpoint."""
 
 from __future__ import annotations
 
@@ -19,11 +19,20 @@ ROLE_VENVS_ENV = "ARMHAND_ROLE_VENVS"
 # it does; the other worker takes everything else, so two cells never compete for the cores.
 # `install`: tests that build or run the role venvs, on the worker that builds them.
 XDIST_GROUPS = {"cell": "cell", "install": "install"}
+# Marker `long`: a test that takes tens of seconds on its own (real device timing, mostly
+# waiting). xdist hands out the groups first (largest first), then single tests in collection
+# order; a long test collected near the end would leave one worker running it alone while the
+# other has nothing left. Such tests are moved to the front of the collection instead; mark
+# only tests that share no module- or package-scoped fixture with their neighbours (moved
+# away from them, such a fixture would be set up twice).
+LONG_MARKER = "long"
 
 
 def pytest_configure(config):
-    """One directory of role venvs (tests/install/roles.py) for the whole run: named here, in
-    the controlling process, so every xdist worker (started after this) shares it."""
+    """The `long` marker; one directory of role venvs (tests/install/roles.py) for the whole
+    run: named here, in the controlling process, so every xdist worker (started after this)
+    shares it."""
+    config.addinivalue_line("markers", f"{LONG_MARKER}: takes tens of seconds alone; started early in a run")
     if not hasattr(config, "workerinput") and ROLE_VENVS_ENV not in os.environ:
         os.environ[ROLE_VENVS_ENV] = os.path.join(tempfile.gettempdir(), f"armhand-roles-{uuid.uuid4().hex[:12]}")
         config._armhand_role_venvs = os.environ[ROLE_VENVS_ENV]
@@ -41,6 +50,9 @@ def pytest_collection_modifyitems(config, items):
         for marker, group in XDIST_GROUPS.items():
             if item.get_closest_marker(marker) is not None:
                 item.add_marker(pytest.mark.xdist_group(group))
+    # A stable sort: the long tests first, everything else in its collected order (the same
+    # on every worker, as xdist requires).
+    items.sort(key=lambda item: item.get_closest_marker(LONG_MARKER) is None)
 
 
 @pytest.fixture

@@ -141,6 +141,25 @@ async def test_answers_are_paced_at_800_characters_per_second():
     assert CR1_LINE.char_time_s == pytest.approx(1 / 800)
 
 
+async def test_no_answer_arrives_before_its_wire_time_busy_or_not():
+    # Each answer leaves in one burst when its last character is due: a reader timing the
+    # whole exchange must never see it sooner than both lines take on a real 9600 8E2 line.
+    async with cr1_line() as line:
+        await line.ask_all("1;1;CNTLON", "1;1;SRVON", "1;1;EXECJ1=(-60.000,30.000,100.000,0.000,45.000,0.000)")
+        timed = {"move": await line.timed("1;1;EXECMOV J1")}
+        timed["busy"] = await line.timed("1;1;EXECMOV P_CURR")  # refused: the arm is moving
+        timed["state while moving"] = await line.timed("1;1;DSTATE")
+        timed["joints while moving"] = await line.timed("1;9;JPOSF")
+        await line.wait_until_still()
+    commands = {"move": "1;1;EXECMOV J1", "busy": "1;1;EXECMOV P_CURR", "state while moving": "1;1;DSTATE",
+                "joints while moving": "1;9;JPOSF"}  # fmt: skip
+    assert timed["move"][0] == "QoK" and timed["busy"][0] == "QeR5640"
+    assert timed["state while moving"][0].startswith("QoKE1")  # the RUN byte's moving bit
+    for what, (answer, elapsed) in timed.items():
+        characters = len(commands[what]) + 1 + len(answer) + 1  # both ways, with their CRs
+        assert elapsed >= CR1_LINE.wire_time_s(characters), (what, answer, elapsed)
+
+
 async def test_a_slower_baud_rate_is_paced_slower():
     # The driver side still opens at 9600: a pty ignores the rate, the simulator's pacing does not.
     async with cr1_line(baud=2400) as line:

@@ -4,6 +4,9 @@ Zenoh: from the async client, from the blocking client and from the CLI."""
 from __future__ import annotations
 
 import asyncio
+import contextlib
+import os
+import signal
 import subprocess
 import sys
 
@@ -13,6 +16,7 @@ import pytest
 from armhand.client import BlockingCell
 from armhand.kinematics import MotionParams, default_rv2a, matrix_to_xyzabc, plan_mov
 from tests.fixtures.arm_cell import PREFIX, READY_Q, arm_cell
+from tests.fixtures.cli_in_process import CliResult, run_cli
 
 pytestmark = pytest.mark.timeout(90)
 
@@ -104,10 +108,17 @@ async def test_state_is_published_with_pose_from_fk_of_the_joints(tmp_path, zeno
         await cell.arm.accel(200, 150)
         await cell.arm.spd(500)
         states: list[dict] = []
-        subscription = cell.arm.subscribe(states.append)
-        await asyncio.sleep(1.5)
+        five = asyncio.Event()  # states keep coming (~6.9 a second at 9600 8E2): wait for five
+
+        def on_state(message: dict) -> None:  # on the loop
+            states.append(message)
+            if len(states) >= 5:
+                five.set()
+
+        subscription = cell.arm.subscribe(on_state)
+        async with asyncio.timeout(30):  # against a hang only
+            await five.wait()
         subscription.undeclare()
-        assert len(states) >= 5  # ~6.9 a second at 9600 8E2; a loose floor on a busy machine
         last = states[-1]
         assert last["connected"] and last["servo"] and last["control"] and not last["moving"]
         assert last["q"] == pytest.approx(READY_Q, abs=0.01)
@@ -141,21 +152,27 @@ async def test_blocking_client_twin(tmp_path, zenoh_endpoint):
 CLI = [sys.executable, "-m", "armhand.client.cli.main", "arm"]
 
 
+@pytest.mark.long  # tens of seconds alone: started early (tests/conftest.py)
 @pytest.mark.timeout(120)
 async def test_toolbox_session_through_the_cli(tmp_path, zenoh_endpoint):
     async with arm_cell(tmp_path, zenoh_endpoint) as cell:
         flags = ["--prefix", PREFIX, "--connect", cell.endpoint, "--no-multicast-scouting"]
 
-        async def armhand(*args: str) -> subprocess.CompletedProcess:
+        async def armhand_process(*args: str) -> subprocess.CompletedProcess:
             return await asyncio.to_thread(subprocess.run, [*CLI, *args, *flags], capture_output=True,
                                            text=True, timeout=60)
 
-        async def ok(*args: str) -> str:
-            result = await armhand(*args)
+        async def armhand(*args: str) -> CliResult:
+            return await run_cli("arm", *args, *flags)
+
+        async def ok(*args: str, process: bool = False) -> str:
+            result = await (armhand_process if process else armhand)(*args)
             assert result.returncode == 0, (args, result.stdout, result.stderr)
             return result.stdout
 
-        await ok("cntl", "on")
+        # One real process for the first command, the exit statuses and the last; the rest run
+        # the same main() in this process (a process start costs more than most commands).
+        await ok("cntl", "on", process=True)
         await ok("servo", "on")
         assert "accepted: predicted" in await ok("mvj", *map(str, READY_Q))
         assert "stopped" in await ok("wait-stop")
@@ -174,14 +191,16 @@ async def test_toolbox_session_through_the_cli(tmp_path, zenoh_endpoint):
         assert "FL1 = 7 (RAN)" in position
         joints = await ok("get-joints", "--json")
         assert '"q"' in joints
-        refused = await armhand("mvj", "0", "30", "200", "0", "45", "0")
-        assert refused.returncode == 1 and "refused (out_of_range): " in refused.stderr and "J3 = 200" in refused.stderr
-        bad = await armhand("mov", "1", "2", "3")
+        for run in (armhand_process, armhand):
+            refused = await run("mvj", "0", "30", "200", "0", "45", "0")
+            assert refused.returncode == 1, refused
+            assert "refused (out_of_range): " in refused.stderr and "J3 = 200" in refused.stderr
+        bad = await armhand_process("mov", "1", "2", "3")
         assert bad.returncode == 2 and "6 numbers" in bad.stderr
         assert "name = P9" in await ok("set-position", "P9", "300", "-100", "400", "-180", "0", "180")  # negatives
         await ok("servo", "off")
         await ok("cntl", "off")
-        state = await ok("state")
+        state = await ok("state", process=True)
         assert "[connected]" in state and "FL1 = 7 (RAN)" in state
 
         sim = cell.sim.snapshot()
@@ -193,6 +212,7 @@ async def test_toolbox_session_through_the_cli(tmp_path, zenoh_endpoint):
         assert "1;1;EXECMVC PAH1,PAH2,PAH3" in lines
 
 
+@pytest.mark.long  # tens of seconds alone: started early (tests/conftest.py)
 async def test_armhand_serve_arm_as_a_process_with_settings_from_config(tmp_path, zenoh_endpoint):
     from armhand.arm.simulator import CR1Simulator
     from armhand.client import Cell
@@ -204,7 +224,7 @@ async def test_armhand_serve_arm_as_a_process_with_settings_from_config(tmp_path
         server = await asyncio.create_subprocess_exec(
             sys.executable, "-m", "armhand.client.cli.main", "serve", "arm", "--config", str(config),
             "--prefix", PREFIX, "--listen", zenoh_endpoint, "--no-multicast-scouting", "--log-level", "warning",
-            stderr=asyncio.subprocess.PIPE)
+            stderr=asyncio.subprocess.PIPE, start_new_session=True)  # its own group, ended whole below
         client = await Cell.open(prefix=PREFIX, connect=[zenoh_endpoint], multicast_scouting=False)
         try:
             async with asyncio.timeout(60):  # the process loads its kinematics kernels first
@@ -220,7 +240,8 @@ async def test_armhand_serve_arm_as_a_process_with_settings_from_config(tmp_path
             assert (await client.arm.get_joints()) == pytest.approx(READY_Q, abs=0.01)
         finally:
             client.close()
-            server.terminate()
+            with contextlib.suppress(ProcessLookupError):
+                os.killpg(server.pid, signal.SIGTERM)
             _, stderr = await server.communicate()
         assert server.returncode == 0, stderr.decode()
 

@@ -9,6 +9,9 @@ import time
 
 import pytest
 
+from tests.fixtures.cli_in_process import run_cli_blocking
+from tests.fixtures.process_groups import OWN_GROUP, end_group
+
 CLI = [sys.executable, "-m", "armhand.client.cli.main"]
 
 
@@ -42,17 +45,17 @@ def test_a_command_whose_distribution_is_missing_is_marked_and_names_it(monkeypa
 def kin_service(zenoh_endpoint):
     process = subprocess.Popen(
         [*CLI, "serve", "kin", "--prefix", "armhand-cli", "--listen", zenoh_endpoint, "--no-multicast-scouting"],
-        stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+        stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, **OWN_GROUP,
     )
     deadline = time.monotonic() + 60
-    while time.monotonic() < deadline:  # ready once it answers
-        probe = armhand("kin", "fk", "0", "30", "100", "0", "45", "0", *flags(zenoh_endpoint), timeout=30)
+    while time.monotonic() < deadline:  # ready once it answers (asked in this process: a CLI process per probe
+        # would take the cores the service needs to start)
+        probe = run_cli_blocking("kin", "fk", "0", "30", "100", "0", "45", "0", *flags(zenoh_endpoint))
         if probe.returncode == 0:
             break
         time.sleep(0.3)
     yield zenoh_endpoint
-    process.terminate()
-    assert process.wait(10) == 0
+    assert end_group(process, timeout=10) == 0
 
 
 def flags(endpoint: str) -> list[str]:

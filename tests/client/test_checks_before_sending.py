@@ -14,7 +14,7 @@ import pytest
 
 from armhand.client import UnexpectedReply
 from armhand.client.cell import Cell
-from armhand.runtime import Node, Refused, RequestTimeout
+from armhand.runtime import Node, NoService, Refused, RequestTimeout
 from armhand.schemas import KeySpace, decode, encode
 from armhand.schemas.arm import ARM, Mov, MoveReply, Mvs, Ovrd, OvrdReply, Stop, StopReply
 from armhand.schemas.common import Command
@@ -46,6 +46,20 @@ ANSWERS = {
     CoordStop: lambda c: CoordStopReply(was_running=False),
     CoordStatus: lambda c: CoordStatusReply(state=CoordState(state="idle")),
 }
+
+
+READY_KEY = f"{KEYS.prefix}/stand-in/ready"
+
+
+async def sessions_met(node: Node) -> None:
+    """Until the stand-in answers on READY_KEY (nothing serves it before the sessions meet)."""
+    async with asyncio.timeout(10):
+        while True:
+            try:
+                await node.request(READY_KEY, b"", timeout=0.1)
+                return
+            except (NoService, RequestTimeout):
+                await asyncio.sleep(0.01)
 
 
 @dataclass
@@ -88,8 +102,16 @@ async def service_and_cell(zenoh_endpoint):
     serve(KEYS.arm_cmd, ARM.union)
     serve(KEYS.hand_cmd, HAND.union)
     serve(KEYS.coord_cmd, CoordCommand)
+
+    def on_ready(query) -> None:  # Zenoh thread
+        query.reply(query.key_expr, b"")
+        query.drop()
+
+    # Declared after the command keys, on the same session: once the client is answered here,
+    # the declarations before it have reached the client too.
+    service.session.declare_queryable(READY_KEY, on_ready, complete=True)
     cell = Cell(await Node.open(connect_config(zenoh_endpoint), KEYS, "client"), timeout=1.0)
-    await asyncio.sleep(0.3)  # let the sessions find each other
+    await sessions_met(cell.node)
     try:
         yield cell, stand_in
     finally:

@@ -61,6 +61,7 @@ class Checked:
         assert set(self.commands.ops) - self.seen == set()
 
 
+@pytest.mark.long  # tens of seconds alone: started early (tests/conftest.py)
 async def test_every_arm_op_answers_with_its_reply_struct(tmp_path, zenoh_endpoint):
     async with arm_cell(tmp_path, zenoh_endpoint) as cell:
         ask = Checked(cell.arm, ARM)

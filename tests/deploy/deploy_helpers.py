@@ -15,6 +15,8 @@ from pathlib import Path
 
 import zenoh
 
+from tests.fixtures.process_groups import OWN_GROUP, end_group
+
 DEPLOY = Path(__file__).resolve().parents[2] / "deploy"
 ROSTER = DEPLOY / "roster.toml"
 CLI = [sys.executable, "-m", "armhand.client.cli.main"]
@@ -81,7 +83,7 @@ class RouterProcess:
     def __init__(self, config: Path, endpoint: str) -> None:
         argv = [*CLI, "router", "--zenoh-config", str(config), "--listen", endpoint, "--no-multicast-scouting"]
         self.process = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
-                                        env=dict(os.environ, PYTHONUNBUFFERED="1"))
+                                        env=dict(os.environ, PYTHONUNBUFFERED="1"), **OWN_GROUP)
         self.lines: list[str] = []
         self._changed = threading.Condition()
         self._reader = threading.Thread(target=self._read, daemon=True)
@@ -117,13 +119,7 @@ class RouterProcess:
                 self._changed.wait(0.1)
 
     def stop(self) -> int:
-        if self.process.poll() is None:
-            self.process.terminate()
-        try:
-            self.process.wait(timeout=10)
-        except subprocess.TimeoutExpired:
-            self.process.kill()
-            self.process.wait()
+        end_group(self.process, timeout=10)
         self._reader.join(timeout=5)
         return self.process.returncode
 

@@ -16,6 +16,7 @@ import asyncio
 import contextlib
 import json
 import os
+import signal
 import subprocess
 import threading
 import time
@@ -27,6 +28,7 @@ from armhand.arm.simulator.cr1_simulator import CR1Simulator
 from armhand.hand.simulator import Ssc32Simulator
 from armhand.schemas import decode_plain, encode
 from tests.deploy.deploy_helpers import CLI, DEPLOY, RouterProcess, host_config_file, localized, make_pki, roster_names
+from tests.fixtures.process_groups import OWN_GROUP, end_group
 from tests.fixtures.zenoh_helpers import free_port
 
 P = "armhand"
@@ -202,7 +204,7 @@ class SecuredCell:
         """A process whose output goes to <workdir>/<name>.log (shown when the cell fails)."""
         log = open(self.workdir / f"{name}.log", "w")  # noqa: SIM115 - the child holds it open
         process = subprocess.Popen(argv, stdin=subprocess.DEVNULL, stdout=log, stderr=subprocess.STDOUT,
-                                   env=dict(os.environ, PYTHONUNBUFFERED="1"))
+                                   env=dict(os.environ, PYTHONUNBUFFERED="1"), **OWN_GROUP)
         log.close()
         self.processes[name] = process
         return process
@@ -231,15 +233,12 @@ class SecuredCell:
         for session in reversed(self.sessions):
             with contextlib.suppress(Exception):  # already closed
                 session.close()
-        for process in self.processes.values():
+        for process in self.processes.values():  # all asked first, then each waited for
             if process.poll() is None:
-                process.terminate()
+                with contextlib.suppress(ProcessLookupError):
+                    os.killpg(process.pid, signal.SIGTERM)
         for process in self.processes.values():
-            try:
-                process.wait(timeout=10)
-            except subprocess.TimeoutExpired:
-                process.kill()
-                process.wait()
+            end_group(process, timeout=10)
         if self.simulators is not None:
             self.simulators.close()
         if self.router is not None:

@@ -74,8 +74,10 @@ def test_sigkilled_lease_holder_stops_the_moving_arm(healthy_lab):
             assert messages and all(f"'{OPERATOR}/op-c'" in m and "vanished" in m for m in messages), (key, messages)
         # The lease is free: the next operator moves without anyone releasing anything.
         operator_ok(lab, "arm", "jovrd", "100")
+        # Watched from before the command: a short move may be over before the command exits.
+        before_move = lab.d_watch.mark()
         operator_ok(lab, "arm", "mvj", *map(str, start["q"]), "--mode", "wait")
-        next_state(lab, ARM_STATE, timeout=10, predicate=lambda s: s["moving"])
+        lab.d_watch.wait_for(lambda r: r.get("key") == ARM_STATE and r["msg"]["moving"], 10, since=before_move)
         wait_still(lab)
     finally:
         holder.stop()

@@ -6,6 +6,8 @@ from __future__ import annotations
 
 import contextlib
 import json
+import os
+import signal
 import subprocess
 import sys
 from collections.abc import Iterator
@@ -20,13 +22,15 @@ CLI = [sys.executable, "-m", "armhand.client.cli.main"]
 def simulator(kind: str, link: Path) -> Iterator[str]:
     """`armhand sim <kind> --link LINK` until the block ends; yields the pty path it printed."""
     process = subprocess.Popen([*CLI, "sim", kind, "--link", str(link), "--log-level", "warning"],
-                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                               start_new_session=True)  # its own group, ended whole below
     try:
         line = process.stdout.readline()  # the start-up line, written once the pty is there
         assert line.startswith(f"{kind} simulator on /dev/pts/"), (line, process.stderr.read())
         yield line.split()[3]
     finally:
-        process.terminate()
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(process.pid, signal.SIGTERM)
         process.wait(timeout=30)
         process.stdout.close()
         process.stderr.close()

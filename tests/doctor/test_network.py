@@ -14,12 +14,17 @@ from armhand.schemas import KeySpace
 from tests.fixtures.hand_cell import PREFIX, hand_cell
 from tests.fixtures.zenoh_helpers import connect_config
 
+# The doctor waits its whole timeout for a service that is not there (what these tests ask of
+# it): a short one, still many times the hand's state period (about 10 ms).
+MISSING_WAIT_S = 3.0
+NOTHING_ALIVE_WAIT_S = 1.0
 
-async def _check(endpoint: str, prefix: str, expect: tuple[str, ...]):
+
+async def _check(endpoint: str, prefix: str, expect: tuple[str, ...], timeout: float):
     config = connect_config(endpoint)
     node = await Node.open(config, KeySpace(prefix), "doctor")
     try:
-        return await check_network(node, config, expect=expect, timeout=10.0)
+        return await check_network(node, config, expect=expect, timeout=timeout)
     finally:
         node.close()
 
@@ -27,7 +32,7 @@ async def _check(endpoint: str, prefix: str, expect: tuple[str, ...]):
 async def test_a_live_hand_server_and_a_missing_arm(tmp_path, zenoh_endpoint):
     async with hand_cell(tmp_path, zenoh_endpoint) as cell:
         cell.server.node.declare_alive("hand")  # as `armhand serve hand` does around the server
-        findings, stamps, connected = await _check(zenoh_endpoint, PREFIX, ("arm", "hand"))
+        findings, stamps, connected = await _check(zenoh_endpoint, PREFIX, ("arm", "hand"), MISSING_WAIT_S)
     by = {f.subject: f for f in findings}
     # The hand server's session listens as a peer: no router, but a peer reached directly.
     assert by["router"].status == "note" and "reaches no router" in by["router"].message
@@ -45,7 +50,7 @@ async def test_a_live_hand_server_and_a_missing_arm(tmp_path, zenoh_endpoint):
 async def test_the_zenoh_path_through_a_router(zenoh_endpoint):
     router = zenoh.open(build_config(listen=[zenoh_endpoint], multicast_scouting=False, mode="router"))
     try:
-        findings, _, connected = await _check(zenoh_endpoint, "armhand-doctor-test", ())
+        findings, _, connected = await _check(zenoh_endpoint, "armhand-doctor-test", (), NOTHING_ALIVE_WAIT_S)
     finally:
         router.close()
     by = {f.subject: f for f in findings}

@@ -5,7 +5,9 @@ port's settings restored afterwards, and a port a device server holds left alone
 from __future__ import annotations
 
 import asyncio
+import contextlib
 import os
+import signal
 import subprocess
 import sys
 import termios
@@ -87,13 +89,15 @@ async def test_a_configured_speed_is_tried_first(tmp_path):
 
 
 async def test_a_port_where_nothing_answers(tmp_path):
-    link = str(tmp_path / "silent")
-    board = JumperedSsc32(link, None)
+    # Two silent ports, probed at once: each probe waits out every framing's answer time.
+    links = [str(tmp_path / "silent-named"), str(tmp_path / "silent-listed")]
+    boards = [JumperedSsc32(link, None) for link in links]
     try:
-        named = await check_ports([port(link, "--port")], "not listed")
-        listed = await check_ports([port(link, "listed")], "listed")
+        named, listed = await asyncio.gather(check_ports([port(links[0], "--port")], "not listed"),
+                                             check_ports([port(links[1], "listed")], "listed"))
     finally:
-        board.close()
+        for board in boards:
+            board.close()
     assert named[0].status == "problem" and listed[0].status == "note"
     assert named[0].message.startswith("nothing answered: neither VER (an SSC-32 at 115200, 38400, 9600, 2400 8N1) "
                                        "nor DSTATE (a CR1 at 9600 8E2)")
@@ -128,7 +132,7 @@ async def test_a_port_a_device_server_holds_is_not_probed(tmp_path):
     server = subprocess.Popen(  # noqa: ASYNC220 (started once; the test then waits on the simulator)
         [sys.executable, "-m", "armhand.client.cli.main", "serve", "hand", "--port", link,
          "--listen", f"tcp/127.0.0.1:{free_port()}", "--no-multicast-scouting", "--log-level", "warning"],
-        stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+        stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, start_new_session=True)  # its group: killed below
     request = port(link, "--port")
     try:
         async with asyncio.timeout(60):  # the server has the port open and has polled through it
@@ -140,7 +144,8 @@ async def test_a_port_a_device_server_holds_is_not_probed(tmp_path):
         findings = await check_ports([request], "not listed")
         assert not any(line.raw.strip() == b"VER" for line in sim.received_lines)
     finally:
-        server.terminate()
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(server.pid, signal.SIGTERM)
         server.wait(timeout=30)
         server.stderr.close()
         await sim.stop()

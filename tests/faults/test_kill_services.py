@@ -1,7 +1,7 @@
 """kill -9 of each service while the cell moves: the rest detects it
 through liveliness and stops safely; restarting the killed service restores the cell
-without restarting the others. One cell, the arm, hand and coordinator services killed in
-turn."""
+without restarting the others. One cell (the folder's, tests/faults/conftest.py), the arm,
+hand and coordinator services killed in turn."""
 
 from __future__ import annotations
 
@@ -12,9 +12,9 @@ import pytest
 
 from armhand.runtime import NoService, Refused
 from tests.fixtures import whole_cell as steps
-from tests.fixtures.whole_cell import SimulatedCellHarness
 
-pytestmark = pytest.mark.cell
+# The folder's shared cell runs on the package's event loop (tests/faults/conftest.py).
+pytestmark = [pytest.mark.cell, pytest.mark.asyncio(loop_scope="package")]
 
 # What must stand still after the victim died: the devices whose server still lives (the
 # coordinator's lease token going stops both devices through their servers).
@@ -24,33 +24,33 @@ STOP_BUDGET_S = 2.5
 
 
 @pytest.mark.timeout(240)
-async def test_kill_9_mid_sequence_stops_the_rest_and_a_restart_restores_the_cell():
-    async with SimulatedCellHarness(prefix="armhand-t-kill9") as cell:
-        supervisor = cell.supervisor
-        for victim, stopped in STOPPED_AFTER.items():
-            await steps.ready(cell, jovrd=15)
-            accepted = await answering(cell.client.coord.run, sequence=steps.slow_sequence(f"kill {victim}"))
-            await steps.wait_moving(cell)
-            others = {c.name: c.process.pid for c in supervisor.children if c.name != victim}
-            next(c for c in supervisor.children if c.name == victim).process.send_signal(signal.SIGKILL)
-            for device in stopped:
-                took = await steps.wait_still(cell, device, timeout=10)
-                assert took <= STOP_BUDGET_S, f"the {device} stopped {took:.2f} s after the {victim} server died"
-            if victim != "coord":
-                final = await cell.client.coord.follow(accepted["sequence"], timeout=10)
-                assert final["state"] == "aborted" and victim in final["reason"], final
+async def test_kill_9_mid_sequence_stops_the_rest_and_a_restart_restores_the_cell(faults_cell):
+    cell = faults_cell
+    supervisor = cell.supervisor
+    for victim, stopped in STOPPED_AFTER.items():
+        await steps.ready(cell, jovrd=15)
+        accepted = await answering(cell.client.coord.run, sequence=steps.slow_sequence(f"kill {victim}"))
+        await steps.wait_moving(cell)
+        others = {c.name: c.process.pid for c in supervisor.children if c.name != victim}
+        next(c for c in supervisor.children if c.name == victim).process.send_signal(signal.SIGKILL)
+        for device in stopped:
+            took = await steps.wait_still(cell, device, timeout=10)
+            assert took <= STOP_BUDGET_S, f"the {device} stopped {took:.2f} s after the {victim} server died"
+        if victim != "coord":
+            final = await cell.client.coord.follow(accepted["sequence"], timeout=10)
+            assert final["state"] == "aborted" and victim in final["reason"], final
 
-            await supervisor.restart(victim)
-            await supervisor.wait_alive([victim], timeout=60)
-            assert {c.name: c.process.pid for c in supervisor.children if c.name != victim} == others, \
-                f"another service was restarted after the {victim}"
-            assert not supervisor.crashed()
-            await answering(cell.client.arm.wait_stop, timeout_s=30)  # a CR1 whose server died ends its move
-            await answering(cell.client.hand.wait_stop, timeout_s=30)
-        await cell.client.arm.jovrd(100)
-        again = await answering(cell.client.coord.run, sequence=steps.slow_sequence("after the restarts", steps=2))
-        final = await cell.client.coord.follow(again["sequence"], timeout=30)
-        assert final["state"] == "done", final
+        await supervisor.restart(victim)
+        await supervisor.wait_alive([victim], timeout=60)
+        assert {c.name: c.process.pid for c in supervisor.children if c.name != victim} == others, \
+            f"another service was restarted after the {victim}"
+        assert not supervisor.crashed()
+        await answering(cell.client.arm.wait_stop, timeout_s=30)  # a CR1 whose server died ends its move
+        await answering(cell.client.hand.wait_stop, timeout_s=30)
+    await cell.client.arm.jovrd(100)
+    again = await answering(cell.client.coord.run, sequence=steps.slow_sequence("after the restarts", steps=2))
+    final = await cell.client.coord.follow(again["sequence"], timeout=30)
+    assert final["state"] == "done", final
 
 
 async def answering(call, **fields) -> dict:

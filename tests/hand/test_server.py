@@ -233,13 +233,21 @@ async def test_cli_movehand_from_20_numbers_and_a_file(tmp_path, zenoh_endpoint)
 def test_hand_bench_measures_something_plausible():
     from armhand.tools.bench.hand import format_rows, run_hand_bench
 
-    rows = run_hand_bench(moves=10, state_seconds=0.5)
+    rows = run_hand_bench(moves=10, state_seconds=0.5, rest_seconds=1.0, sync_moves=2)
     by_name = {r["measure"]: r for r in rows}
     rate = by_name["HandState rate"]
     assert 20 < rate["value"] <= rate["reference"] * 1.05  # never faster than the wire allows
     reply = by_name["move: request -> reply (p50)"]
     assert reply["value"] >= reply["reference"]  # a reply needs the move's wire time at least
-    assert "HandState rate" in format_rows(rows)
+    written = by_name["move: request -> handed to the port (p50)"]["value"]
+    on_line = by_name["move: request -> first byte on the line (p50)"]
+    assert 0 < written <= on_line["value"] + 0.2  # on the wire no sooner than handed to the port
+    assert on_line["reference"] > 0  # the Zenoh echo of the same run
+    for name in ("CPU at rest: hand server", "CPU at rest: SSC-32 simulator"):
+        assert 0 < by_name[name]["value"] < 100 and by_name[name]["reference"] > 20  # its state rate
+    assert by_name["synchronised start: least lead the hand needs"]["unit"] == "ms"
+    text = format_rows(rows)
+    assert "HandState rate" in text and "goal" in text and ">= 90% of the link maximum" in text
 
 
 async def test_stop_cancels_a_move_queued_with_wait(tmp_path, zenoh_endpoint):

@@ -208,3 +208,42 @@ async def test_a_non_move_holding_for_its_moment_lets_a_stop_through_and_keeps_w
     await _use(arbiter, "stop", order, "stop")
     await timed
     assert order == ["stop", "timed line"]
+
+
+async def test_lines_written_behind_the_holder_read_next_in_order_ahead_of_a_waiting_stop():
+    arbiter = LineArbiter()
+    holder = _Holder(arbiter)
+    await holder.holding.wait()
+    order: list[str] = []
+    tasks = [asyncio.create_task(_use(arbiter, "command", order, "queued move", since=arbiter.stops)),
+             asyncio.create_task(_use(arbiter, "stop", order, "queued stop"))]
+    await _until(lambda: arbiter.waiting("command") == 1 and arbiter.waiting("stop") == 1, "queued")
+
+    async def written_behind(name: str, *, stop: bool) -> None:
+        async with arbiter.stop(next_in_line=True) if stop else arbiter.command(next_in_line=True):
+            order.append(name)
+            await asyncio.sleep(0)
+
+    behind = [asyncio.create_task(written_behind("move behind", stop=False)),
+              asyncio.create_task(written_behind("stop behind", stop=True))]
+    await _until(lambda: arbiter.waiting("next") == 2, "both behind")
+    holder.release.set()
+    with pytest.raises(StoppedFirst):
+        await tasks[0]  # asked for before the STOPs, never on the wire: dropped
+    await asyncio.gather(holder.task, tasks[1], *behind)
+    assert order == ["move behind", "stop behind", "queued stop"]
+    assert not arbiter.held and not arbiter.stop_pending
+
+
+async def test_a_move_waiting_for_its_moment_without_the_line_is_dropped_when_a_stop_asks():
+    arbiter = LineArbiter()
+    since = arbiter.stops
+    waiting = asyncio.create_task(arbiter.wait_unless_stopped(1e9, since))
+    await asyncio.sleep(0)
+    assert not waiting.done()
+    order: list[str] = []
+    await _use(arbiter, "stop", order, "stop")
+    with pytest.raises(StoppedFirst):
+        await waiting
+    await arbiter.wait_unless_stopped(0.0, arbiter.stops)  # asked for after the stop: no objection
+    assert order == ["stop"]

@@ -51,10 +51,10 @@ async def test_a_wait_move_released_by_the_end_of_the_running_move_does_not_go_o
         await arm.jovrd(10)
         await arm.mvj(FAR_Q)
         queued = asyncio.create_task(arm.mvj(OTHER_Q, mode="wait"))
-        # The JPOSF that settles the end of the move (DSTATE has shown it ended): its answer
-        # releases the 'wait' move, while the STOP has already asked for the line.
-        await cell.held(lambda line: line.endswith(";JPOSF") and tracker.current is not None
-                        and tracker.current.ended_at is not None, "the JPOSF that ends the move")
+        # The DSTATE that shows the move ended: its answer releases the 'wait' move, while the
+        # STOP has already asked for the line.
+        await cell.held(lambda line: line.endswith(";DSTATE") and tracker.current is not None
+                        and not cell.sim.snapshot().moving, "the DSTATE that ends the move")
         stop = asyncio.create_task(arm.stop())
         await cell.waiting("stop")
         cell.gate.release()

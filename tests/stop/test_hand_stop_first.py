@@ -1,7 +1,7 @@
-"""The hand server's STOP goes out first: right behind the line of the exchange on the wire
-(before its answer), before the rest of the poll cycle, before a move queued ahead of it,
-before a 'wait' move, and before a synchronised start holding the line; those moves are
-dropped, never sent after the STOP.
+"""The hand server's STOP goes out first: right behind the lines of the exchange on the wire
+(before its answer, and behind a move already written there), before a move queued ahead
+of it, before a 'wait' move, and before a synchronised start waiting for its moment; those
+moves are dropped, never sent after the STOP.
 Checked on the wire (the order of lines reaching the SSC-32 simulator), with the exchange
 in flight held by the test."""
 
@@ -34,26 +34,35 @@ def _moves(lines: list[str]) -> list[str]:
     return [line for line in lines if line.startswith("#")]
 
 
-async def test_a_stop_goes_before_the_rest_of_the_poll_cycle_and_a_queued_move(tmp_path, zenoh_endpoint):
+def _is_poll(line: str) -> bool:
+    return line.startswith("QP")
+
+
+async def test_a_stop_during_a_poll_goes_out_before_its_answer_and_drops_a_queued_move(tmp_path, zenoh_endpoint):
     async with gated_hand(tmp_path, zenoh_endpoint) as cell:
         hand = cell.client.hand
-        await cell.held(lambda line: line == "Q", "the first exchange of a poll cycle")
-        queued = asyncio.create_task(hand.move(_posture(cell, 0.4), ms=500))
+        await cell.held(_is_poll, "a poll's QP line")
+        # The board has not answered the poll (held here): a first move is written right
+        # behind the poll's lines, a second one queues behind it, the STOP goes behind the
+        # first and drops the second.
+        first = asyncio.create_task(hand.move(_posture(cell, 0.4), ms=500))
+        await cell.until(lambda: _moves(cell.gate.since_held()) != [], "the first move on the wire")
+        queued = asyncio.create_task(hand.move(_posture(cell, 0.6), ms=500))
         await cell.waiting("command")
         stop = asyncio.create_task(hand.stop())
-        await cell.waiting("stop")
-        # The board answers lines in order: the STOP is written right behind the poll's line,
-        # without waiting for that answer (still held here), and reads its own after it.
         await cell.until(lambda: any(_is_stop(line) for line in cell.gate.since_held()), "the STOP on the wire")
+        assert cell.gate.holding.is_set()  # all of it before the poll's answer
         cell.gate.release()
+        assert (await first)["ok"]
         await stop
         with pytest.raises(Refused) as refusal:
             await queued
         assert refusal.value.code == "busy" and "stop" in refusal.value.message
         after = cell.gate.since_held()
-        # The held exchange is `Q` and its QP line; the STOP (one line a channel, then Q) next.
-        assert after[0].startswith("QP") and _is_stop(after[1]), after[:4]
-        assert _moves(after) == [], after
+        # The held poll's Q, the first move and its Q, then the STOP (one line a channel, then Q).
+        assert after[0] == "Q" and after[1].startswith("#") and after[2] == "Q" and _is_stop(after[3]), after[:5]
+        assert len(_moves(after)) == 1, after
+        assert not cell.sim.moving
 
 
 async def test_a_wait_move_does_not_go_out_after_a_stop(tmp_path, zenoh_endpoint):
@@ -62,9 +71,9 @@ async def test_a_wait_move_does_not_go_out_after_a_stop(tmp_path, zenoh_endpoint
         await hand.move(_posture(cell, 0.6), ms=3000)
         queued = asyncio.create_task(hand.move(_posture(cell, 0.3), ms=500, mode="wait"))
         sent = len(_moves(cell.gate.arrived))
-        await cell.held(lambda line: line == "Q", "a poll while the hand moves")
+        await cell.held(_is_poll, "a poll while the hand moves")
         stop = asyncio.create_task(hand.stop())
-        await cell.waiting("stop")
+        await cell.until(lambda: any(_is_stop(line) for line in cell.gate.since_held()), "the STOP on the wire")
         cell.gate.release()
         assert (await stop).was_moving
         with pytest.raises(Refused) as refusal:
@@ -82,7 +91,7 @@ async def test_a_stop_goes_before_a_synchronised_start_holding_the_line(tmp_path
         start_at = time.time() + 8.0  # far enough ahead that only a STOP can come first
         synchronised = asyncio.create_task(hand.command("move", q=_posture(cell, 0.5).tolist(), ms=500,
                                                         start_at=start_at))
-        await cell.until(lambda: cell.arbiter.holder == "command", "the synchronised move holding the line")
+        await cell.until(lambda: cell.server.line.starts.reserved == 1, "the synchronised move waiting for its moment")
         mark = len(cell.gate.arrived)
         await hand.stop()
         with pytest.raises(Refused) as refusal:

@@ -1,6 +1,10 @@
 """`armhand calibrate arm-timing` against the CR1 simulator on a real pty, the simulated arm
 given a timing the tool is not told: the fit recovers it within 5 %, predictions on fresh
-moves improve accordingly, and the tool refuses to move when it should (nothing sent)."""
+moves improve accordingly, and the tool refuses to move when it should (nothing sent).
+
+The fit and one usage error run the tool as a process; the other refusals run its `main` in
+this process (tests/fixtures/cli_in_process.py): same code and output, without an
+interpreter start and the kinematics imports per run."""
 
 from __future__ import annotations
 
@@ -17,6 +21,7 @@ from armhand.kinematics import MotionParams, plan_mov, plan_mvs
 from armhand.kinematics.motion import MotionTiming, load_timing, timed_arm
 from armhand.runtime.serial_link import SerialLink
 from tests.arm.cr1_session import CR1_LINE, READY_Q
+from tests.fixtures.cli_in_process import run_cli
 
 ENTRY_POINT = [sys.executable, "-m", "armhand.client.cli.main", "calibrate", "arm-timing"]
 HIDDEN = {"joint_speed": [162.0, 141.0, 196.0, 215.0, 170.0, 350.0], "accel_s": 0.17, "decel_s": 0.24,
@@ -43,6 +48,12 @@ async def calibrate(*args: str, stdin: int | None = asyncio.subprocess.DEVNULL) 
     return process.returncode, out.decode(), err.decode()
 
 
+async def calibrate_here(*args: str) -> tuple[int, str, str]:
+    """The same command run in this process (its stdin empty and not a terminal)."""
+    result = await run_cli("calibrate", "arm-timing", *args)
+    return result.returncode, result.stdout, result.stderr
+
+
 def moves_sent(simulator: CR1Simulator) -> list[str]:
     return [line for line, _ in simulator.controller.history if any(word in line for word in MOVES)]
 
@@ -61,6 +72,7 @@ def fresh_moves(arm) -> list[float]:
     ]
 
 
+@pytest.mark.long  # tens of seconds alone: started early (tests/conftest.py)
 async def test_the_fit_recovers_the_simulators_hidden_timing(tmp_path):
     hidden = MotionTiming.nominal().with_values(HIDDEN)
     out = tmp_path / "arm-timing.toml"
@@ -91,15 +103,15 @@ async def test_the_fit_recovers_the_simulators_hidden_timing(tmp_path):
 
 async def test_it_refuses_to_move_without_cntl_and_servo_or_confirmation(tmp_path):
     async with CR1Simulator(initial_q=READY_Q) as simulator:
-        code, _, stderr = await calibrate("--port", simulator.path, "--yes", "--out", str(tmp_path / "t.toml"))
+        code, _, stderr = await calibrate_here("--port", simulator.path, "--yes", "--out", str(tmp_path / "t.toml"))
         assert code == 1 and "operation right (CNTL) and the servo are off" in stderr
         await power_on(simulator, "1;1;CNTLON")
-        code, _, stderr = await calibrate("--port", simulator.path, "--yes", "--out", str(tmp_path / "t.toml"))
+        code, _, stderr = await calibrate_here("--port", simulator.path, "--yes", "--out", str(tmp_path / "t.toml"))
         assert code == 1 and "the servo is off" in stderr and "armhand arm servo on" in stderr
         await power_on(simulator, "1;1;SRVON")
-        code, _, stderr = await calibrate("--port", simulator.path, "--out", str(tmp_path / "t.toml"))
+        code, _, stderr = await calibrate_here("--port", simulator.path, "--out", str(tmp_path / "t.toml"))
         assert code == 1 and "pass --yes" in stderr
-        code, stdout, _ = await calibrate("--port", simulator.path, "--dry-run")
+        code, stdout, _ = await calibrate_here("--port", simulator.path, "--dry-run")
         assert code == 0 and "fit    MVJ  J1 +20 deg" in stdout and "check  MVS" in stdout
         assert moves_sent(simulator) == [] and not (tmp_path / "t.toml").exists()
 
@@ -114,7 +126,7 @@ async def test_it_refuses_while_another_process_holds_the_port(tmp_path):
             stdin=asyncio.subprocess.PIPE, stdout=asyncio.subprocess.PIPE)
         try:
             assert holder.stdout is not None and await holder.stdout.readline() == b"open\n"
-            code, _, stderr = await calibrate("--port", simulator.path, "--yes")
+            code, _, stderr = await calibrate_here("--port", simulator.path, "--yes")
         finally:
             assert holder.stdin is not None
             holder.stdin.close()
@@ -130,5 +142,10 @@ async def test_it_refuses_while_another_process_holds_the_port(tmp_path):
 ])
 async def test_bad_arguments_exit_2(args, says):
     port = [] if not args else ["--port", os.devnull]
-    code, _, stderr = await calibrate(*port, *args)
+    code, _, stderr = await calibrate_here(*port, *args)
     assert code == 2 and says in stderr
+
+
+async def test_the_command_as_a_process_exits_2_on_a_bad_argument():
+    code, _, stderr = await calibrate("--port", os.devnull, "--amplitude", "0")
+    assert code == 2 and "--amplitude must be in (0, 90]" in stderr

@@ -99,10 +99,12 @@ def _kernel_refuses_write_execute() -> bool:
                     reason="the kernel has no PR_SET_MDWE (Linux 6.3+) to stand for MemoryDenyWriteExecute=")
 def test_numba_cannot_run_without_writable_executable_memory():
     """Why the numba units lack MemoryDenyWriteExecute=yes: under the kernel's equivalent
-    (PR_SET_MDWE, which newer systemd uses for it too) numba fails at import; the router is fine."""
+    (PR_SET_MDWE, which newer systemd uses for it too) numba fails as soon as it loads a kernel
+    (the kinematics load theirs on first use or at warm-up, not at import); the router is fine."""
     code = ("import ctypes; assert ctypes.CDLL(None).prctl(65, 1, 0, 0, 0) == 0\n"
             "import {module}\n")
-    numba = subprocess.run([sys.executable, "-c", code.format(module="armhand.kinematics")],
+    kernels = code.format(module="armhand.kinematics") + "armhand.kinematics.warmup()\n"
+    numba = subprocess.run([sys.executable, "-c", kernels],
                            capture_output=True, text=True, timeout=120)
     assert numba.returncode != 0 and "executable memory" in numba.stderr, numba.stderr
     router = subprocess.run([sys.executable, "-c", code.format(module="armhand.client.cli.router_command")],

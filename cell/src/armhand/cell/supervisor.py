@@ -135,19 +135,35 @@ class Supervisor:
             del child.output[:-200]
 
     async def wait_alive(self, services: list[str], timeout: float = 90.0) -> None:
+        """Until every service's liveliness token is seen (event-driven: the router's session
+        reports tokens as they come); a child that exits meanwhile raises with its output."""
         assert self.router is not None
-        wanted = {self.router.keys.alive(s) for s in services}
-        async with asyncio.timeout(timeout):
-            while True:
-                present = set(await self.router.alive(self.router.keys.alive("*"), timeout=1.0))
-                if wanted <= present:
-                    return
-                for child in self.children:
-                    if child.process and child.process.returncode is not None:
-                        raise RuntimeError(
-                            f"{child.name} exited with {child.process.returncode}:\n" + "".join(child.output[-20:])
-                        )
-                await asyncio.sleep(0.2)
+        node = self.router
+        wanted = {node.keys.alive(s) for s in services}
+        present: set[str] = set()
+        changed = asyncio.Event()
+
+        def on_alive(key: str, alive: bool) -> None:
+            (present.add if alive else present.discard)(key)
+            changed.set()
+
+        subscriber = node.watch_alive(node.keys.alive("*"), on_alive)
+        try:
+            async with asyncio.timeout(timeout):
+                while not wanted <= present:
+                    for child in self.children:
+                        if child.process and child.process.returncode is not None:
+                            raise RuntimeError(
+                                f"{child.name} exited with {child.process.returncode}:\n" + "".join(child.output[-20:])
+                            )
+                    changed.clear()
+                    try:  # a child's exit is not an event here: look again at least every 0.2 s
+                        async with asyncio.timeout(0.2):
+                            await changed.wait()
+                    except TimeoutError:
+                        pass
+        finally:
+            subscriber.undeclare()
 
     def crashed(self) -> list[Child]:
         return [c for c in self.children if c.process and c.process.returncode not in (None, 0)]
@@ -178,18 +194,19 @@ async def start_simulated_cell(
     cr1 = str(supervisor.workdir / "cr1")
     ssc32 = str(supervisor.workdir / "ssc32")
     await (supervisor.start_router_process() if router_process else supervisor.start_router())
-    await asyncio.gather(
+    # Every process at once: each spends its first second importing, and the device servers
+    # open their ports with a retry (backoff from 0.2 s) until the simulators have made them.
+    spawns = [
         supervisor.spawn("sim cr1", "sim", "cr1", "--link", cr1, ready_word="simulator on", network=False),
         supervisor.spawn("sim ssc32", "sim", "ssc32", "--link", ssc32, ready_word="simulator on", network=False),
-    )
-    await asyncio.gather(
         supervisor.spawn("arm", "serve", "arm", "--port", cr1),
         supervisor.spawn("hand", "serve", "hand", "--port", ssc32),
         supervisor.spawn("kin", "serve", "kin"),
         supervisor.spawn("coord", "serve", "coord"),
-    )
+    ]
     services = ["arm", "hand", "kin", "coord"]
     if with_vision:
-        await supervisor.spawn("vision", "sim", "vision")
+        spawns.append(supervisor.spawn("vision", "sim", "vision"))
         services.append("vision-cam0")
+    await asyncio.gather(*spawns)
     await supervisor.wait_alive(services)

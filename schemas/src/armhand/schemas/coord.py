@@ -65,6 +65,20 @@ class Sequence(msgspec.Struct, kw_only=True, forbid_unknown_fields=True):
     steps: Annotated[list[Step], Meta(min_length=1, max_length=10_000)]
 
 
+class StepTime(msgspec.Struct, kw_only=True, forbid_unknown_fields=False):
+    """Extension: one step's predicted and measured time, as the coordinator saw it (seconds
+    since the sequence started). `predicted_s` is the step's duration as the devices
+    predicted it when they accepted it (the arm server's motion model, the hand's move time;
+    the planner's figure until then), its settle time included; `measured_s` runs from the
+    step's start (its `start_at`, or the acceptance of its first move) to when its end was
+    known (every move seen ended, then its settle time)."""
+
+    name: str
+    predicted_s: float
+    started_s: float | None = None
+    measured_s: float | None = None
+
+
 class CoordState(Message, kw_only=True):
     state: str = "idle"
     """idle, validating, running, done, aborted"""
@@ -74,6 +88,10 @@ class CoordState(Message, kw_only=True):
     elapsed_s: float = 0.0
     remaining_s: float | None = None
     reason: str | None = None
+    predicted_s: float | None = None
+    """Extension: the whole sequence's predicted time (the sum of its steps')."""
+    step_times: list[StepTime] = msgspec.field(default_factory=list)
+    """Extension: per step, predicted against measured (steps not started yet: no start)."""
 
 
 class CoordStatusReply(Reply, kw_only=True):

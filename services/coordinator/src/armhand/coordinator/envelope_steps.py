@@ -94,3 +94,10 @@ class StepEnvelope:
             return f"{violation.message(op)}{posture} (the cell's envelope: {self.envelope.source})"
         self.hand = after
         return None
+
+    def clear_with_any_hand(self, q_path: FloatArray, base: Any) -> bool:
+        """Whether the arm's path stays clear with the hand open and fully flexed: what the
+        arm server checks a move against while a hand move runs (it does not know where
+        that move goes), so such a move may be sent while the hand still moves."""
+        W0 = None if base is None else xyzabc_to_matrix(np.asarray(base, dtype=np.float64))
+        return self.envelope.check_path(q_path, doubt_postures(self.envelope.bodies), W0) is None

@@ -53,6 +53,9 @@ class PlannedStep:
     settle_ms: int
     arm_seconds: float  # predicted duration of the arm part (0 when it does not move)
     hand_ms: int | None
+    # The arm's path is clear whatever the hand's posture (open or fully flexed): the arm
+    # server will take the move while a hand move still runs.
+    arm_clear_of_any_hand: bool = False
 
     @property
     def seconds(self) -> float:
@@ -115,11 +118,14 @@ class Planner:
                     base = _frame(arm["target"], "P_NBASE")
                 elif op in ("spd", "ovrd", "jovrd", "accel"):
                     params = _with_setting(params, arm)
+            clear_of_any_hand = False
             if moves:
                 what = arm["op"] if arm is not None and arm["op"] in MOTION_OPS else "the hand's move"
                 refused = envelope.step(_label(index, step), what, path, hand, base)
                 if refused is not None:
                     raise _step_error(index, step, "out_of_range", refused)
+                clear_of_any_hand = arm is not None and arm["op"] in MOTION_OPS and envelope.clear_with_any_hand(
+                    path, base)
             sync = step.sync if step.sync is not None else (arm is not None and hand is not None)
             hand_ms = None
             if hand is not None and hand["op"] in _TIMED_HAND_OPS:
@@ -128,7 +134,8 @@ class Planner:
                     hand_ms = round(seconds * 1000) if sync and seconds > 0 else 1000
                     hand = {**hand, "ms": hand_ms}
             planned.append(
-                PlannedStep(index, step.name or f"step {index + 1}", arm, hand, sync, step.settle_ms, seconds, hand_ms)
+                PlannedStep(index, step.name or f"step {index + 1}", arm, hand, sync, step.settle_ms, seconds, hand_ms,
+                            clear_of_any_hand)
             )
         return planned
 

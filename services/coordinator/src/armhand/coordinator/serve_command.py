@@ -53,14 +53,12 @@ def run(args: argparse.Namespace) -> int:
         print(f"armhand serve coord: {error}", file=sys.stderr)
         return 2
     sequences = args.sequences or (Path(settings["sequences"]) if "sequences" in settings else None)
-    # Before the session (and so the liveliness token): the planner's first IK would
-    # otherwise load the kinematics kernels (~0.6 s, more on a loaded machine) on the loop,
-    # in the middle of judging how fresh a detection is; alive means ready to plan.
-    warmup()
-    envelope.warm()
 
     async def main(node: Node, stop: asyncio.Event) -> None:
         node.log.info("identity", identity=identity)
+        # The planner's IK, motion model and envelope check, before it serves (off the loop):
+        # alive means a run is planned at once, not after seconds of kernel loading.
+        await asyncio.to_thread(warmup, batch=False)
         await Coordinator(node, cell, sequences, identity=identity, envelope=envelope, robot=robot).run(stop)
 
     return run_service(args, "coord", main)

@@ -184,7 +184,7 @@ class Coordinator:
         self._plan = steps
         self._started = time.monotonic()
         self.state = CoordState(state="running", sequence=sequence.name, step=0, steps=len(steps),
-                                remaining_s=sum(s.seconds for s in steps))
+                                remaining_s=sum(s.seconds for s in steps), predicted_s=sum(s.seconds for s in steps))
         self._task = asyncio.get_running_loop().create_task(self._execute(sequence.name, steps))
         self._emit(
             "started", f"sequence {sequence.name!r}: {len(steps)} steps", data={"predicted_s": self.state.remaining_s}
@@ -233,10 +233,13 @@ class Coordinator:
             return
         await self.runner.release_lease()
         elapsed = time.monotonic() - self._started
+        predicted = self._predicted_s()
         self.state = CoordState(
-            state="done", sequence=name, step=len(steps), steps=len(steps), elapsed_s=elapsed, remaining_s=0.0
+            state="done", sequence=name, step=len(steps), steps=len(steps), elapsed_s=elapsed, remaining_s=0.0,
+            predicted_s=predicted, step_times=list(self.runner.step_times),
         )
-        self._emit("done", f"sequence {name!r} done in {elapsed:.2f} s", data={"elapsed_s": elapsed})
+        self._emit("done", f"sequence {name!r} done in {elapsed:.2f} s ({predicted:.2f} s predicted)",
+                   data={"elapsed_s": elapsed, "predicted_s": predicted})
         self._publish()
 
     async def _abort(self, code: str, reason: str) -> None:
@@ -262,6 +265,8 @@ class Coordinator:
             elapsed_s=elapsed,
             remaining_s=None,
             reason=f"{code}: {reason}",
+            predicted_s=self.state.predicted_s,
+            step_times=list(self.runner.step_times),
         )
         detail = f"; could not stop {', '.join(unstopped)}" if unstopped else ""
         self._emit("aborted", f"sequence {self.state.sequence!r} aborted at step {self.state.step}: {reason}{detail}",
@@ -271,12 +276,21 @@ class Coordinator:
     def _progress(self, index: int) -> None:
         remaining = sum(s.seconds for s in self._plan[index:])
         self.state = CoordState(state="running", sequence=self.state.sequence, step=index + 1, steps=len(self._plan),
-                                elapsed_s=time.monotonic() - self._started, remaining_s=remaining)
+                                elapsed_s=time.monotonic() - self._started, remaining_s=remaining,
+                                predicted_s=self._predicted_s(), step_times=self.runner.step_times)
         step = self._plan[index]
         self._emit(
             "progress", f"step {index + 1}/{len(self._plan)}: {step.name}", data={"step": index + 1, "name": step.name}
         )
         self._publish()
+
+    def _predicted_s(self) -> float:
+        """The sequence's predicted time: its steps' as the devices predicted them once they
+        accepted them, the plan's before."""
+        times = self.runner.step_times
+        if len(times) == len(self._plan):
+            return round(sum(t.predicted_s for t in times), 4)
+        return round(sum(s.seconds for s in self._plan), 4)
 
     def _publish(self) -> None:
         if self.state.state == "running":

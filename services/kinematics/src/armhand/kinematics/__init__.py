@@ -45,6 +45,7 @@ from .transforms import (
     wrap_degrees,
     xyzabc_to_matrix,
 )
+from .warm import warmup, warmup_in_background
 
 FL1_NAMES = ("LBF", "LBN", "LAF", "LAN", "RBF", "RBN", "RAF", "RAN")
 
@@ -75,36 +76,7 @@ __all__ = [
     "track_joints",
     "transform_error",
     "warmup",
+    "warmup_in_background",
     "wrap_degrees",
     "xyzabc_to_matrix",
 ]
-
-
-def warmup() -> None:
-    """Load (on a cold cache: compile) every compiled kernel now rather than on first use.
-
-    A service calls this at start-up so that its first request is not the slow one.
-    """
-    import numpy as np
-
-    from .rotations import matrix_to_quaternion, quaternion_to_matrix, slerp
-
-    arm = default_rv2a()
-    q = np.array([0.0, 0.0, 90.0, 0.0, 30.0, 0.0])
-    T, _ = arm.fk(q)  # single-pose path
-    arm.fk(np.tile(q, (2, 1)))  # serial batch
-    arm.fk(np.tile(q, (300, 1)))  # parallel batch
-    arm.ik(T)
-    arm.ik(matrix_to_xyzabc(T))
-    arm.ik(np.stack([T] * 2))
-    arm.ik(np.stack([T] * 300))
-    arm.ik(np.stack([matrix_to_xyzabc(T)] * 2))
-    arm.ik_best(T, q)
-    arm.ik_best(np.stack([T] * 2), q)
-    # The quaternion kernels, through the path check every MVS and arc gets.
-    T_end = T.copy()
-    T_end[0, 3] += 10.0
-    motion = plan_mvs(T, T_end)
-    track_joints(motion, np.linspace(0.0, motion.duration, 3), q)
-    keys = matrix_to_quaternion(np.stack([T, T_end]))
-    quaternion_to_matrix(slerp(keys[0], keys[1], np.linspace(0.0, 1.0, 3)))  # the arcs' orientation

@@ -3,7 +3,7 @@
 Decoupling (the three wrist axes meet at the wrist centre): the wrist centre gives J1
 (RIGHT / LEFT), a planar two-link problem in the plane of links 2-3 gives J2, J3
 (ABOVE / BELOW), and the wrist rotation ``3_6 = 0_3^T · 0_6`` gives J4..J6 and its flip.
-See _kernel_common for the parameter layout.
+See _arm_params for the parameter layout.
 """
 
 from __future__ import annotations
@@ -13,6 +13,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
+from ._arm_params import K_POST, K_PRE
 from ._kernel_common import (
     _D2R,
     _R2D,
@@ -27,19 +28,19 @@ from ._kernel_common import (
 
 
 @njit(cache=True, error_model="numpy")
-def _store_wrist(out, n, row, q0, q1, q2, t4, t5, t6, P):
+def _store_wrist(out, row, q0, q1, q2, t4, t5, t6, P):
     """Write one posture's row (t4..t6 model angles in rad), or leave it NaN if J4..J6 break a limit."""
     q3 = _fit_limit(_wrap_deg(t4 * _R2D - P[8]), P[14], P[20])
     q4 = _fit_limit(_wrap_deg(t5 * _R2D - P[9]), P[15], P[21])
     q5 = _fit_limit(_wrap_deg(t6 * _R2D - P[10]), P[16], P[22])
     if math.isnan(q3) or math.isnan(q4) or math.isnan(q5):
         return
-    out[n, row, 0] = q0
-    out[n, row, 1] = q1
-    out[n, row, 2] = q2
-    out[n, row, 3] = q3
-    out[n, row, 4] = q4
-    out[n, row, 5] = q5
+    out[row, 0] = q0
+    out[row, 1] = q1
+    out[row, 2] = q2
+    out[row, 3] = q3
+    out[row, 4] = q4
+    out[row, 5] = q5
 
 
 @njit(cache=True, error_model="numpy")
@@ -73,7 +74,7 @@ def _solve_t6(c4, s4, c5, s5, r11, r12, r21, r22, r31, r32):
 
 
 @njit(cache=True, error_model="numpy")
-def _wrist(out, n, row_base, q0, q1, q2, c1, s1, t23, R00, R01, R02, R10, R11, R12, R20, R21, R22, P):
+def _wrist(out, row_base, q0, q1, q2, c1, s1, t23, R00, R01, R02, R10, R11, R12, R20, R21, R22, P):
     """The two wrist solutions (non-flip into row_base + 1, flip into row_base)."""
     c23, s23 = math.cos(t23), math.sin(t23)
     # Columns of 0R3 = Rz(t1) Rx(-90) Rz(t23); 3R6 = 0R3^T · R.
@@ -101,9 +102,9 @@ def _wrist(out, n, row_base, q0, q1, q2, c1, s1, t23, R00, R01, R02, R10, R11, R
         c4, s4 = math.cos(t4), math.sin(t4)
         if s5 > 0.0:
             t6 = _solve_t6(c4, s4, c5, s5, r11, r12, r21, r22, r31, r32)
-            _store_wrist(out, n, row_base + 1, q0, q1, q2, t4, t5, t6, P)
+            _store_wrist(out, row_base + 1, q0, q1, q2, t4, t5, t6, P)
         t6 = _solve_t6(c4, s4, c5, -s5, r11, r12, r21, r22, r31, r32)
-        _store_wrist(out, n, row_base, q0, q1, q2, t4, -t5, t6, P)
+        _store_wrist(out, row_base, q0, q1, q2, t4, -t5, t6, P)
     else:
         t4 = math.atan2(r33, -r13)
         c4, s4 = -r13 / s5, r33 / s5
@@ -111,7 +112,7 @@ def _wrist(out, n, row_base, q0, q1, q2, c1, s1, t23, R00, R01, R02, R10, R11, R
         # Non-flip (q5 > 0).
         t4n = _clamp_j4(t4, s5, P)
         t6n = t6 if t4n == t4 else _solve_t6(math.cos(t4n), math.sin(t4n), c5, s5, r11, r12, r21, r22, r31, r32)
-        _store_wrist(out, n, row_base + 1, q0, q1, q2, t4n, t5, t6n, P)
+        _store_wrist(out, row_base + 1, q0, q1, q2, t4n, t5, t6n, P)
         # Flip: (t4 + 180, -t5, t6 + 180).
         t4f = t4 + math.pi
         t4fc = _clamp_j4(t4f, s5, P)
@@ -119,15 +120,16 @@ def _wrist(out, n, row_base, q0, q1, q2, c1, s1, t23, R00, R01, R02, R10, R11, R
             t6f = t6 + math.pi
         else:
             t6f = _solve_t6(math.cos(t4fc), math.sin(t4fc), c5, -s5, r11, r12, r21, r22, r31, r32)
-        _store_wrist(out, n, row_base, q0, q1, q2, t4fc, -t5, t6f, P)
+        _store_wrist(out, row_base, q0, q1, q2, t4fc, -t5, t6f, P)
 
 
 @njit(cache=True, error_model="numpy")
-def _ik_core(M, P, A, B, out, n):
-    """All eight postures of the pose M (4x4, tool in world) into out[n] (8x6), NaN where none."""
+def _ik_core(M, K, out):
+    """All eight postures of the pose M (4x4, tool in world) into out (8x6), NaN where none.
+    K: P, A = W_0^-1, B = ({6}g{F} · F_T)^-1 flattened (_arm_params.pack_frames)."""
     for row in range(8):
         for j in range(6):
-            out[n, row, j] = math.nan
+            out[row, j] = math.nan
     # Reject a rotation that is not orthonormal: no joint vector reproduces it.
     ax, ay, az = M[0, 0], M[1, 0], M[2, 0]
     bx, by, bz = M[0, 1], M[1, 1], M[2, 1]
@@ -143,35 +145,35 @@ def _ik_core(M, P, A, B, out, n):
     ):
         return
     # Wrist frame 0_6 = A · M · B  (A = W_0^-1, B = ({6}g{F} · F_T)^-1), in scalars.
-    g00 = A[0, 0] * M[0, 0] + A[0, 1] * M[1, 0] + A[0, 2] * M[2, 0]
-    g01 = A[0, 0] * M[0, 1] + A[0, 1] * M[1, 1] + A[0, 2] * M[2, 1]
-    g02 = A[0, 0] * M[0, 2] + A[0, 1] * M[1, 2] + A[0, 2] * M[2, 2]
-    g03 = A[0, 0] * M[0, 3] + A[0, 1] * M[1, 3] + A[0, 2] * M[2, 3] + A[0, 3]
-    g10 = A[1, 0] * M[0, 0] + A[1, 1] * M[1, 0] + A[1, 2] * M[2, 0]
-    g11 = A[1, 0] * M[0, 1] + A[1, 1] * M[1, 1] + A[1, 2] * M[2, 1]
-    g12 = A[1, 0] * M[0, 2] + A[1, 1] * M[1, 2] + A[1, 2] * M[2, 2]
-    g13 = A[1, 0] * M[0, 3] + A[1, 1] * M[1, 3] + A[1, 2] * M[2, 3] + A[1, 3]
-    g20 = A[2, 0] * M[0, 0] + A[2, 1] * M[1, 0] + A[2, 2] * M[2, 0]
-    g21 = A[2, 0] * M[0, 1] + A[2, 1] * M[1, 1] + A[2, 2] * M[2, 1]
-    g22 = A[2, 0] * M[0, 2] + A[2, 1] * M[1, 2] + A[2, 2] * M[2, 2]
-    g23 = A[2, 0] * M[0, 3] + A[2, 1] * M[1, 3] + A[2, 2] * M[2, 3] + A[2, 3]
-    R00 = g00 * B[0, 0] + g01 * B[1, 0] + g02 * B[2, 0]
-    R01 = g00 * B[0, 1] + g01 * B[1, 1] + g02 * B[2, 1]
-    R02 = g00 * B[0, 2] + g01 * B[1, 2] + g02 * B[2, 2]
-    R10 = g10 * B[0, 0] + g11 * B[1, 0] + g12 * B[2, 0]
-    R11 = g10 * B[0, 1] + g11 * B[1, 1] + g12 * B[2, 1]
-    R12 = g10 * B[0, 2] + g11 * B[1, 2] + g12 * B[2, 2]
-    R20 = g20 * B[0, 0] + g21 * B[1, 0] + g22 * B[2, 0]
-    R21 = g20 * B[0, 1] + g21 * B[1, 1] + g22 * B[2, 1]
-    R22 = g20 * B[0, 2] + g21 * B[1, 2] + g22 * B[2, 2]
-    wx = g00 * B[0, 3] + g01 * B[1, 3] + g02 * B[2, 3] + g03
-    wy = g10 * B[0, 3] + g11 * B[1, 3] + g12 * B[2, 3] + g13
-    wz = g20 * B[0, 3] + g21 * B[1, 3] + g22 * B[2, 3] + g23
-    _ik_wrist_frame(R00, R01, R02, R10, R11, R12, R20, R21, R22, wx, wy, wz, P, out, n)
+    g00 = K[K_PRE + 0] * M[0, 0] + K[K_PRE + 1] * M[1, 0] + K[K_PRE + 2] * M[2, 0]
+    g01 = K[K_PRE + 0] * M[0, 1] + K[K_PRE + 1] * M[1, 1] + K[K_PRE + 2] * M[2, 1]
+    g02 = K[K_PRE + 0] * M[0, 2] + K[K_PRE + 1] * M[1, 2] + K[K_PRE + 2] * M[2, 2]
+    g03 = K[K_PRE + 0] * M[0, 3] + K[K_PRE + 1] * M[1, 3] + K[K_PRE + 2] * M[2, 3] + K[K_PRE + 3]
+    g10 = K[K_PRE + 4] * M[0, 0] + K[K_PRE + 5] * M[1, 0] + K[K_PRE + 6] * M[2, 0]
+    g11 = K[K_PRE + 4] * M[0, 1] + K[K_PRE + 5] * M[1, 1] + K[K_PRE + 6] * M[2, 1]
+    g12 = K[K_PRE + 4] * M[0, 2] + K[K_PRE + 5] * M[1, 2] + K[K_PRE + 6] * M[2, 2]
+    g13 = K[K_PRE + 4] * M[0, 3] + K[K_PRE + 5] * M[1, 3] + K[K_PRE + 6] * M[2, 3] + K[K_PRE + 7]
+    g20 = K[K_PRE + 8] * M[0, 0] + K[K_PRE + 9] * M[1, 0] + K[K_PRE + 10] * M[2, 0]
+    g21 = K[K_PRE + 8] * M[0, 1] + K[K_PRE + 9] * M[1, 1] + K[K_PRE + 10] * M[2, 1]
+    g22 = K[K_PRE + 8] * M[0, 2] + K[K_PRE + 9] * M[1, 2] + K[K_PRE + 10] * M[2, 2]
+    g23 = K[K_PRE + 8] * M[0, 3] + K[K_PRE + 9] * M[1, 3] + K[K_PRE + 10] * M[2, 3] + K[K_PRE + 11]
+    R00 = g00 * K[K_POST + 0] + g01 * K[K_POST + 4] + g02 * K[K_POST + 8]
+    R01 = g00 * K[K_POST + 1] + g01 * K[K_POST + 5] + g02 * K[K_POST + 9]
+    R02 = g00 * K[K_POST + 2] + g01 * K[K_POST + 6] + g02 * K[K_POST + 10]
+    R10 = g10 * K[K_POST + 0] + g11 * K[K_POST + 4] + g12 * K[K_POST + 8]
+    R11 = g10 * K[K_POST + 1] + g11 * K[K_POST + 5] + g12 * K[K_POST + 9]
+    R12 = g10 * K[K_POST + 2] + g11 * K[K_POST + 6] + g12 * K[K_POST + 10]
+    R20 = g20 * K[K_POST + 0] + g21 * K[K_POST + 4] + g22 * K[K_POST + 8]
+    R21 = g20 * K[K_POST + 1] + g21 * K[K_POST + 5] + g22 * K[K_POST + 9]
+    R22 = g20 * K[K_POST + 2] + g21 * K[K_POST + 6] + g22 * K[K_POST + 10]
+    wx = g00 * K[K_POST + 3] + g01 * K[K_POST + 7] + g02 * K[K_POST + 11] + g03
+    wy = g10 * K[K_POST + 3] + g11 * K[K_POST + 7] + g12 * K[K_POST + 11] + g13
+    wz = g20 * K[K_POST + 3] + g21 * K[K_POST + 7] + g22 * K[K_POST + 11] + g23
+    _ik_wrist_frame(R00, R01, R02, R10, R11, R12, R20, R21, R22, wx, wy, wz, K, out)
 
 
 @njit(cache=True, error_model="numpy")
-def _ik_wrist_frame(R00, R01, R02, R10, R11, R12, R20, R21, R22, wx, wy, wz, P, out, n):
+def _ik_wrist_frame(R00, R01, R02, R10, R11, R12, R20, R21, R22, wx, wy, wz, P, out):
     a1, a2, d1, L, phi = P[0], P[1], P[3], P[23], P[24]
     rho = math.hypot(wx, wy)
     t1_right = math.atan2(wy, wx)
@@ -223,34 +225,34 @@ def _ik_wrist_frame(R00, R01, R02, R10, R11, R12, R20, R21, R22, wx, wy, wz, P, 
                 continue
             # The wrist solves against the (possibly clamped) angles actually returned.
             t23 = (q1 + P[6] + q2 + P[7]) * _D2R
-            _wrist(out, n, 4 * right + 2 * above, q0, q1, q2, c1, s1, t23,
+            _wrist(out, 4 * right + 2 * above, q0, q1, q2, c1, s1, t23,
                    R00, R01, R02, R10, R11, R12, R20, R21, R22, P)
 
 
 @njit(cache=True, error_model="numpy")
-def ik_one(M, P, A, B):
-    """(8, 6) joint solutions of one 4x4 pose: the single-pose fast path."""
-    out = np.empty((1, 8, 6))
-    _ik_core(M, P, A, B, out, 0)
-    return out[0]
+def ik_one_into(M, K, out):
+    """All eight postures of one 4x4 pose into out (8, 6): the single-pose fast path. K is
+    P, A and B in one vector (_arm_params.pack_frames)."""
+    _ik_core(M, K, out)
 
 
 @njit(cache=True, error_model="numpy")
-def ik_one_xyzabc(v, P, A, B):
+def ik_one_xyzabc_into(v, K, out):
+    """ik_one_into of one MELFA vector v (6,)."""
     M = np.empty((4, 4))
     _xyzabc_to_matrix_into(v, M)
-    return ik_one(M, P, A, B)
+    ik_one_into(M, K, out)
 
 
 @njit(cache=True, error_model="numpy")
-def ik_serial(Ms, P, A, B, out):
+def ik_serial(Ms, K, out):
     for n in range(Ms.shape[0]):
-        _ik_core(Ms[n], P, A, B, out, n)
+        _ik_core(Ms[n], K, out[n])
 
 
 @njit(cache=True, error_model="numpy", parallel=True)
-def ik_parallel(Ms, P, A, B, out):
+def ik_parallel(Ms, K, out):
     for n in prange(Ms.shape[0]):
-        _ik_core(Ms[n], P, A, B, out, n)
+        _ik_core(Ms[n], K, out[n])
 
 

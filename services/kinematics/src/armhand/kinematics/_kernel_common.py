@@ -1,4 +1,5 @@
-"""Shared pieces of the compiled arm kernels: the parameter vector, tolerances, angle helpers.
+"""Shared pieces of the compiled arm kernels: angle helpers and the MELFA-vector matrix (the
+parameter vector and tolerances are in _arm_params, which needs no numba).
 
 Why numba: the IK is ~35 transcendental calls per pose in eight branches; numpy would
 allocate a temporary per branch and per step and cannot get near the 1.35 M poses/s target.
@@ -19,39 +20,18 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
 from numba import njit, prange
 
-_D2R = math.pi / 180.0
-_R2D = 180.0 / math.pi
-
-# Joint limits are checked with this slack (degrees), and a value inside the slack is
-# clamped onto the limit: a pose exactly on a limit must not be lost to rounding, and the
-# clamp moves the tool by < 2e-8 mm / 2e-11 rad.
-LIMIT_TOL_DEG = 1e-9
-# Cosines this close outside [-1, 1] are rounding (the elbow on the reach boundary) and
-# are clipped; the point is at most ~1e-9 mm out of reach, well inside the accuracy contract.
-COS_TOL = 1e-12
-# Near q5 = 0 the split of a rotation between J4 and J6 is ill-conditioned. Moving J4 by
-# d (rad) and re-solving J6 exactly changes the orientation by about |d sin q5|, so J4 may
-# be clamped onto its limit when that product stays below this (rad).
-WRIST_CLAMP_ORIENTATION_TOL = 1e-11
-# A target whose rotation is not orthonormal to this tolerance has no exact solution.
-ORTHONORMAL_TOL = 1e-9
-
-N_PARAMS = 25
-
-
-def pack_params(a1, a2, a3, d1, d4, theta_offset, lower, upper) -> np.ndarray:
-    """The float64 parameter vector the kernels read (see the module docstring)."""
-    P = np.empty(N_PARAMS)
-    P[0:5] = (a1, a2, a3, d1, d4)
-    P[5:11] = theta_offset
-    P[11:17] = lower
-    P[17:23] = upper
-    P[23] = math.hypot(a3, d4)
-    P[24] = math.atan2(d4, a3)
-    return P
+from ._arm_params import (  # noqa: F401  (re-exported for the kernels)  # noqa: F401
+    _D2R,
+    _R2D,
+    COS_TOL,
+    LIMIT_TOL_DEG,
+    N_PARAMS,
+    ORTHONORMAL_TOL,
+    WRIST_CLAMP_ORIENTATION_TOL,
+    pack_params,
+)
 
 
 @njit(cache=True, error_model="numpy")
@@ -89,6 +69,12 @@ def _xyzabc_to_matrix_into(v, M):
 @njit(cache=True, error_model="numpy")
 def xyzabc_to_matrix_one(v, M):
     _xyzabc_to_matrix_into(v, M)
+
+
+@njit(cache=True, error_model="numpy")
+def xyzabc_to_matrix_serial(V, Ms):
+    for n in range(V.shape[0]):
+        _xyzabc_to_matrix_into(V[n], Ms[n])
 
 
 @njit(cache=True, error_model="numpy", parallel=True)

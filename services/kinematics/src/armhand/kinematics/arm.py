@@ -16,10 +16,9 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from . import _arm_fk_kernels as fk_kernels
-from . import _arm_ik_kernels as ik_kernels
-from ._choose import choose_solution, choose_solutions
-from ._kernel_common import pack_params, xyzabc_to_matrix_batch
+from ._arm_fk_core import fk_core
+from ._arm_params import pack_frames, pack_params
+from ._kernels import entry_point, kernels, warming, warming_here
 from .arm_description import ArmDescription
 from .transforms import as_transform, invert_transform
 
@@ -30,6 +29,16 @@ _PARALLEL_MIN_BATCH = 256
 # numba's parallel runtime must not be entered by two Python threads at once (its
 # fallback "workqueue" layer aborts the process); calls from e.g. Zenoh callbacks serialise.
 _parallel_lock = threading.Lock()
+_loader_lock = threading.Lock()
+# Bound once: the single-pose fast paths spend a good part of their time on Python lookups.
+_F64 = np.dtype(np.float64)
+_ndarray = np.ndarray
+_empty = np.empty
+# Strides of a C-contiguous float64 (6,) and (4, 4): what the single-pose entry points take.
+_VECTOR_STRIDES = (8,)
+_MATRIX_STRIDES = (32, 8)
+_POSE_SHAPE = (4, 4)
+_SOLUTIONS_SHAPE = (8, 6)
 
 
 class Frames(NamedTuple):
@@ -39,6 +48,8 @@ class Frames(NamedTuple):
     flange_tool: FloatArray  # {6}g{F} · F_T
     base_inv: FloatArray
     flange_tool_inv: FloatArray
+    fk_vector: FloatArray  # the single-pose FK kernel's K: params, base, flange_tool
+    ik_vector: FloatArray  # the single-pose IK kernel's K: params, base_inv, flange_tool_inv
 
 
 class RV2A:
@@ -54,7 +65,15 @@ class RV2A:
         self._lower = np.array(d.lower)
         self._upper = np.array(d.upper)
         self._default_frames = self._make_frames(np.array(d.tool), np.array(d.base))
+        self._fk_vector = self._default_frames.fk_vector
+        self._ik_vector = self._default_frames.ik_vector
         self._frames_cache = lru_cache(maxsize=32)(self._frames_from_bytes)
+        # The single-pose kernels' compiled entry points, once loaded (see _single_pose_entries):
+        # called directly they skip numba's type dispatch, most of a single pose's cost.
+        self._fk_entry = None
+        self._ik_entry = None
+        self._ik_xyzabc_entry = None
+        self._loader: threading.Thread | None = None
 
     @classmethod
     def from_file(cls, path: str | PathLike[str]) -> RV2A:
@@ -103,7 +122,37 @@ class RV2A:
     def _make_frames(self, tool: FloatArray, base: FloatArray) -> Frames:
         flange_tool = np.ascontiguousarray(self.description.flange @ tool)
         base = np.ascontiguousarray(base)
-        return Frames(base, flange_tool, invert_transform(base), invert_transform(flange_tool))
+        base_inv, flange_tool_inv = invert_transform(base), invert_transform(flange_tool)
+        return Frames(base, flange_tool, base_inv, flange_tool_inv, pack_frames(self._params, base, flange_tool),
+                      pack_frames(self._params, base_inv, flange_tool_inv))
+
+    def _load_in_background(self) -> None:
+        with _loader_lock:
+            if self._loader is None:
+                self._loader = threading.Thread(target=self._load_flagged, name="kernel-load", daemon=True)
+                self._loader.start()
+
+    def _load_flagged(self) -> None:
+        warming_here(True)
+        try:
+            self.load_kernels()
+        finally:
+            warming_here(False)
+
+    def load_kernels(self) -> None:
+        """Load (or compile) the single-pose kernels now: FK, IK of a 4x4 and of a MELFA vector.
+        Until then a single-pose FK is answered uncompiled; IK loads them on first use."""
+        self._single_pose_entries()
+
+    def _single_pose_entries(self) -> None:
+        """Load the single-pose kernels and keep their entry points for the exact argument
+        types the fast paths check for (float64 (6,) of any strides for FK; C-contiguous
+        (4, 4) / (6,) for IK; the K vector)."""
+        fk_kernels, ik_kernels = kernels("_arm_fk_kernels"), kernels("_arm_ik_kernels")
+        K, q, T, out = self._default_frames.fk_vector, np.zeros(6), np.eye(4), np.empty((8, 6))
+        self._ik_xyzabc_entry = entry_point(ik_kernels.ik_one_xyzabc_into, q, K, out)
+        self._ik_entry = entry_point(ik_kernels.ik_one_into, T, K, out)
+        self._fk_entry = entry_point(fk_kernels.fk_one_into, np.zeros(12)[::2], K, T)  # q of any strides
 
     def _frames_from_bytes(self, tool_key: bytes | None, base_key: bytes | None) -> Frames:
         tool = np.array(self.description.tool) if tool_key is None else _pose_from_key(tool_key, "tool")
@@ -125,13 +174,26 @@ class RV2A:
         self, q: ArrayLike, tool: ArrayLike | None = None, base: ArrayLike | None = None
     ) -> tuple[FloatArray, int] | tuple[FloatArray, NDArray[np.int64]]:
         """Tool pose(s) in the world and FL1: q (6,) -> ((4, 4), int); (N, 6) -> ((N, 4, 4), (N,))."""
-        q = q if type(q) is np.ndarray and q.dtype == np.float64 else np.asarray(q, dtype=np.float64)
+        # The single-pose fast path first, in as few Python operations as it takes (the
+        # entry point reads q with its strides, so any float64 (6,) will do; reading
+        # `q.strides` alone would cost more than the checks here).
+        entry = self._fk_entry
+        if (type(q) is _ndarray and q.dtype is _F64 and q.ndim == 1 and len(q) == 6
+                and entry is not None and tool is None and base is None):
+            T = _empty(_POSE_SHAPE)
+            return T, entry(q, self._fk_vector, T)
+        q = np.asarray(q, dtype=np.float64)
         if q.shape == (6,):
-            f = self.frames(tool, base)
-            if not (q.flags.c_contiguous and q.flags.writeable):
-                q = q.copy()
-            T, flag = fk_kernels.fk_one(q, self._params, f.base, f.flange_tool)
-            return T, int(flag)
+            K = self.frames(tool, base).fk_vector
+            T = np.empty(_POSE_SHAPE)
+            if self._fk_entry is None:
+                # No compiled FK yet: the same formula uncompiled (tens of microseconds) while
+                # the kernels load in the background, rather than stalling the caller (an event
+                # loop) for numba's import, a second or more.
+                if not warming():
+                    self._load_in_background()
+                return T, fk_core(*(float(x) for x in q), K, T)
+            return T, self._fk_entry(q, K, T)
         if q.ndim != 2 or q.shape[1] != 6:
             raise ValueError(f"q must have shape (6,) or (N, 6), got {q.shape}")
         if not (q.flags.c_contiguous and q.flags.writeable):
@@ -139,11 +201,12 @@ class RV2A:
         f = self.frames(tool, base)
         T = np.empty((q.shape[0], 4, 4))
         flags = np.empty(q.shape[0], dtype=np.int64)
+        fk_kernels = kernels("_arm_fk_kernels")
         if q.shape[0] >= _PARALLEL_MIN_BATCH:
             with _parallel_lock:
-                fk_kernels.fk_parallel(q, self._params, f.base, f.flange_tool, T, flags)
+                fk_kernels.fk_parallel(q, f.fk_vector, T, flags)
         else:
-            fk_kernels.fk_serial(q, self._params, f.base, f.flange_tool, T, flags)
+            fk_kernels.fk_serial(q, f.fk_vector, T, flags)
         return T, flags
 
     def flag(self, q: ArrayLike) -> int | NDArray[np.int64]:
@@ -167,21 +230,37 @@ class RV2A:
         q5 = 0 exactly is a FLIP posture (NON-FLIP needs q5 > 0), and at |q5| below ~1e-14
         deg the pose cannot tell the two apart.
         """
-        f = self.frames(tool, base)
-        arr = target if type(target) is np.ndarray and target.dtype == np.float64 else np.asarray(target, np.float64)
+        if type(target) is _ndarray and target.dtype is _F64 and tool is None and base is None:
+            # Single-pose fast paths (see fk): a C-contiguous (4, 4) or (6,).
+            strides = target.strides
+            if strides == _MATRIX_STRIDES and len(target) == 4 and self._ik_entry is not None:
+                out = _empty(_SOLUTIONS_SHAPE)
+                self._ik_entry(target, self._ik_vector, out)
+                return out
+            if strides == _VECTOR_STRIDES and len(target) == 6 and self._ik_xyzabc_entry is not None:
+                out = _empty(_SOLUTIONS_SHAPE)
+                self._ik_xyzabc_entry(target, self._ik_vector, out)
+                return out
+        arr = np.asarray(target, np.float64)
         shape = arr.shape
         if shape == (4, 4) or shape == (6,):
-            if not (arr.flags.c_contiguous and arr.flags.writeable):
-                arr = arr.copy()
-            if shape == (4, 4):
-                return ik_kernels.ik_one(arr, self._params, f.base_inv, f.flange_tool_inv)
-            return ik_kernels.ik_one_xyzabc(arr, self._params, f.base_inv, f.flange_tool_inv)
+            if self._ik_entry is None:
+                self._single_pose_entries()
+            arr = np.ascontiguousarray(arr)
+            out = np.empty(_SOLUTIONS_SHAPE)
+            (self._ik_entry if shape == (4, 4) else self._ik_xyzabc_entry)(arr, self.frames(tool, base).ik_vector, out)
+            return out
+        f = self.frames(tool, base)
+        ik_kernels = kernels("_arm_ik_kernels")
         if arr.ndim == 3 and shape[1:] == (4, 4):
             matrices = arr
         elif arr.ndim == 2 and shape[1] == 6:
             matrices = np.empty((shape[0], 4, 4))
-            with _parallel_lock:
-                xyzabc_to_matrix_batch(np.ascontiguousarray(arr), matrices)
+            if shape[0] >= _PARALLEL_MIN_BATCH:
+                with _parallel_lock:
+                    kernels("_kernel_common").xyzabc_to_matrix_batch(np.ascontiguousarray(arr), matrices)
+            else:
+                kernels("_kernel_common").xyzabc_to_matrix_serial(np.ascontiguousarray(arr), matrices)
         else:
             raise ValueError(f"target must be (4, 4), (6,), (N, 4, 4) or (N, 6), got {shape}")
         if not (matrices.flags.c_contiguous and matrices.flags.writeable):
@@ -189,9 +268,9 @@ class RV2A:
         out = np.empty((matrices.shape[0], 8, 6))
         if matrices.shape[0] >= _PARALLEL_MIN_BATCH:
             with _parallel_lock:
-                ik_kernels.ik_parallel(matrices, self._params, f.base_inv, f.flange_tool_inv, out)
+                ik_kernels.ik_parallel(matrices, f.ik_vector, out)
         else:
-            ik_kernels.ik_serial(matrices, self._params, f.base_inv, f.flange_tool_inv, out)
+            ik_kernels.ik_serial(matrices, f.ik_vector, out)
         return out
 
     def ik_best(
@@ -222,13 +301,13 @@ class RV2A:
             if q_now.shape != (6,):
                 raise ValueError(f"q_now must have shape (6,), got {q_now.shape}")
             q = np.empty(6)
-            row = choose_solution(solutions, q_now.copy(), want, self._lower, self._upper, q)
+            row = kernels("_choose").choose_solution(solutions, q_now.copy(), want, self._lower, self._upper, q)
             return None if row < 0 else (q, int(row))
         n = solutions.shape[0]
         q_now_b = np.array(np.broadcast_to(q_now, (n, 6)), order="C")
         q = np.full((n, 6), np.nan)
         rows = np.full(n, -1, dtype=np.int64)
-        choose_solutions(solutions, q_now_b, want, self._lower, self._upper, q, rows)
+        kernels("_choose").choose_solutions(solutions, q_now_b, want, self._lower, self._upper, q, rows)
         return q, rows
 
 

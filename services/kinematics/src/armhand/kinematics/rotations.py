@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ._rotation_kernels import matrices_to_quaternions, quaternion_angles, quaternions_to_matrices, slerps
+from ._kernels import kernels
 
 FloatArray = NDArray[np.float64]
 
@@ -23,7 +23,7 @@ def matrix_to_quaternion(R: ArrayLike) -> FloatArray:
     """
     R = np.asarray(R, dtype=np.float64)[..., :3, :3]
     out = np.empty(R.shape[:-2] + (4,))
-    matrices_to_quaternions(np.ascontiguousarray(R).reshape(-1, 3, 3), out.reshape(-1, 4))
+    kernels("_rotation_kernels").matrices_to_quaternions(np.ascontiguousarray(R).reshape(-1, 3, 3), out.reshape(-1, 4))
     return out
 
 
@@ -31,7 +31,7 @@ def quaternion_to_matrix(q: ArrayLike) -> FloatArray:
     """Unit quaternions (..., 4) -> rotation matrices (..., 3, 3)."""
     q = np.asarray(q, dtype=np.float64)
     out = np.empty(q.shape[:-1] + (3, 3))
-    quaternions_to_matrices(np.ascontiguousarray(q).reshape(-1, 4), out.reshape(-1, 3, 3))
+    kernels("_rotation_kernels").quaternions_to_matrices(np.ascontiguousarray(q).reshape(-1, 4), out.reshape(-1, 3, 3))
     return out
 
 
@@ -40,7 +40,7 @@ def quaternion_angle(q0: ArrayLike, q1: ArrayLike) -> FloatArray:
     q0, q1 = _flat_quaternions(q0, q1)
     lead = q0.shape[:-1]
     out = np.empty(lead)
-    quaternion_angles(q0.reshape(-1, 4), q1.reshape(-1, 4), out.reshape(-1))
+    kernels("_rotation_kernels").quaternion_angles(q0.reshape(-1, 4), q1.reshape(-1, 4), out.reshape(-1))
     return out[()] if out.ndim == 0 else out
 
 
@@ -51,7 +51,7 @@ def slerp(q0: ArrayLike, q1: ArrayLike, s: ArrayLike) -> FloatArray:
     q0, q1 = _flat_quaternions(q0, q1, s.shape)
     out = np.empty(q0.shape)
     s = _contiguous(s, q0.shape[:-1])
-    slerps(q0.reshape(-1, 4), q1.reshape(-1, 4), s.reshape(-1), out.reshape(-1, 4))
+    kernels("_rotation_kernels").slerps(q0.reshape(-1, 4), q1.reshape(-1, 4), s.reshape(-1), out.reshape(-1, 4))
     return out
 
 

@@ -13,7 +13,7 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ._kernel_common import xyzabc_to_matrix_one
+from ._kernels import ready
 
 FloatArray = NDArray[np.float64]
 
@@ -61,9 +61,13 @@ def _axis_rotation(deg: ArrayLike, axis: int) -> FloatArray:
 def xyzabc_to_matrix(v: ArrayLike) -> FloatArray:
     """MELFA vector(s) ``[X, Y, Z, A, B, C]`` -> homogeneous transform(s) (..., 4, 4)."""
     v = np.asarray(v, dtype=np.float64)
-    if v.shape == (6,):  # one pose: the compiled formula the IK kernels use, without numpy's dispatch
+    kernel = ready("_kernel_common", "xyzabc_to_matrix_one") if v.shape == (6,) else None
+    if kernel is not None:
+        # One pose in a process that has the kernels loaded (a server): the compiled formula
+        # the IK kernels use, without numpy's dispatch. Elsewhere (a camera, the monitor, a
+        # server still loading) numpy's below, equal within an ulp, rather than numba's import.
         T = np.empty((4, 4))
-        xyzabc_to_matrix_one(np.array(v), T)  # a fresh C array: one compiled signature
+        kernel(np.array(v), T)  # a fresh C array: the one compiled signature
         return T
     if v.shape[-1:] != (6,):
         raise ValueError(f"a MELFA pose vector has 6 numbers, got shape {v.shape}")

@@ -28,6 +28,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--timing", metavar="FILE", help="the arm's motion timing overlay TOML (default: nominal)")
 
 
+def load_kernels() -> None:
+    """What the service loads before it serves: every kernel a query can reach, the parallel
+    batch ones too. Queries are answered on Zenoh's threads, which must never wait for a
+    kernel to load."""
+    warmup(envelope=False, batch=True)
+
+
 def run(args: argparse.Namespace) -> int:
     settings = settings_from_args(args, "kin")
     arm_file = args.arm or settings.get("arm")
@@ -40,9 +47,9 @@ def run(args: argparse.Namespace) -> int:
         print(f"armhand serve kin: {error}", file=sys.stderr)
         return 2
     service = KinematicsService(arm, Talos.from_file(hand_file) if hand_file else None)
-    warmup()  # compile or load the kernels before the first query, not during it
 
     async def main(node: Node, stop: asyncio.Event) -> None:
+        await asyncio.to_thread(load_kernels)
         service.declare(node)
         node.log.info("serving", keys=node.keys.kin("arm/fk").rsplit("/", 2)[0] + "/**")
         await stop.wait()

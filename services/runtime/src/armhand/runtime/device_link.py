@@ -30,6 +30,9 @@ ChangeHandler = Callable[[bool, str], None]
 _RESYNC_QUIET_MIN_S = 0.05
 _RESYNC_QUIET_CHARS = 10
 _RESYNC_LIMIT_S = 1.0
+# How often an idle line is looked at for a port closed under it. The servers poll far more
+# often, and a poll sees a closed port at once; this wakes the loop at rest, so not too often.
+_CLOSED_CHECK_S = 0.25
 
 
 class NotConnected(Exception):
@@ -69,6 +72,10 @@ class DeviceLink:
         self.reason = "not opened yet"
         self.health = LineHealth(framing, on_fault)
         self._answer_errors = answer_errors
+        # Exchanges that failed ("timeout" / "garbled") and resynchronised, so far: a line
+        # written behind one of them lost its answer in the resynchronisation.
+        self.failures = 0
+        self.last_failure: str | None = None
 
     @property
     def connected(self) -> bool:
@@ -112,7 +119,7 @@ class DeviceLink:
         between two exchanges: nobody is reading, so only the transport knows)."""
         while link.is_open:
             try:
-                async with asyncio.timeout(0.1):
+                async with asyncio.timeout(_CLOSED_CHECK_S):
                     await self._lost.wait()
                 return
             except TimeoutError:
@@ -120,20 +127,22 @@ class DeviceLink:
         self.reason = f"{self.url} closed (device gone)"
 
     async def exchange(self, talk: Callable[[SerialLink], Awaitable[T]], *, poll: bool = False, stop: bool = False,
-                       since: int | None = None) -> T:
+                       since: int | None = None, next_in_line: bool = False) -> T:
         """Run `talk(link)` with the line to itself: in the poll lane, the STOP lane (`stop`),
-        or as a command (stoppable with `since`, see LineArbiter). Raises NotConnected when
-        the line is down (before or during the exchange), SerialTimeout when the device did
-        not answer in time (after `max_timeouts` in a row the line is declared lost), and
-        StoppedFirst when a STOP went first (nothing of `talk` was written after that)."""
+        or as a command (stoppable with `since`, see LineArbiter); `next_in_line` for one
+        whose line `write_now` already wrote behind the holder's (it only reads). Raises
+        NotConnected when the line is down (before or during the exchange), SerialTimeout
+        when the device did not answer in time (after `max_timeouts` in a row the line is
+        declared lost), and StoppedFirst when a STOP went first (nothing of `talk` was
+        written after that)."""
         if not self.connected:
             raise NotConnected(self.reason)
         if stop:
-            lane = self.arbiter.stop()
+            lane = self.arbiter.stop(next_in_line=next_in_line)
         elif poll:
             lane = self.arbiter.poll()
         else:
-            lane = self.arbiter.command(since=since)
+            lane = self.arbiter.command(since=since, next_in_line=next_in_line)
         async with lane:
             link = self._link
             if link is None or not link.is_open:
@@ -145,12 +154,14 @@ class DeviceLink:
                 raise NotConnected(self.reason) from None
             except SerialTimeout as error:
                 self._timeouts += 1
+                self.failures, self.last_failure = self.failures + 1, "timeout"
                 self.health.failed("timeout", f"{self.url}: the device did not answer in time ({error})")
                 if self._timeouts >= self._max_timeouts:
                     self.lose(f"{self.url}: no answer {self._timeouts} times in a row")
                 await self._resynchronise(link)
                 raise
             except self._answer_errors as error:
+                self.failures, self.last_failure = self.failures + 1, "garbled"
                 self.health.failed("garbled", f"{self.url}: unreadable answer ({error})")
                 await self._resynchronise(link)
                 raise
@@ -159,9 +170,10 @@ class DeviceLink:
 
     def write_now(self, data: bytes) -> None:
         """Write `data` at once, whoever holds the line: only for a device that takes lines
-        back to back and answers them in order (the SSC-32), for a STOP right behind the
-        line of the exchange that holds the line and has written it. The caller then reads
-        its answer in an exchange of its own. Raises NotConnected when the line is down."""
+        back to back and answers them in order (the SSC-32), for a STOP or a move right
+        behind the line of the exchange that holds the line and has written it. The caller
+        then reads its answer in an exchange of its own (`next_in_line`). Raises
+        NotConnected when the line is down."""
         link = self._link
         if link is None or not link.is_open:
             raise NotConnected(self.reason)

@@ -4,6 +4,11 @@ One exchange has the line at a time. When it lets go, the line goes to the first
 waiting, else the first command, else the first poll (each lane in arrival order). An
 exchange already on the wire always finishes: a STOP never cuts a request from its answer.
 
+A device that takes lines back to back and answers them in order (the SSC-32) may have a
+line written behind the one of the exchange that holds the line, while that one only
+waits for its answer. The writer of that line then reads its own answer next, before any
+STOP still waiting: it asks with `next_in_line` (the `next` lane, ahead of the others).
+
 What a STOP jumps besides the queues:
 
 - An exchange that holds the line without writing (a synchronised start waiting for its
@@ -27,8 +32,8 @@ from typing import Literal
 
 __all__ = ["Lane", "LineArbiter", "StoppedFirst"]
 
-Lane = Literal["stop", "command", "poll"]
-_LANES: tuple[Lane, ...] = ("stop", "command", "poll")
+Lane = Literal["next", "stop", "command", "poll"]
+_LANES: tuple[Lane, ...] = ("next", "stop", "command", "poll")
 
 
 class StoppedFirst(Exception):
@@ -91,26 +96,42 @@ class LineArbiter:
     # -- the lanes --------------------------------------------------------------------------
 
     @contextlib.asynccontextmanager
-    async def stop(self) -> AsyncIterator[None]:
+    async def stop(self, *, next_in_line: bool = False) -> AsyncIterator[None]:
+        """The line for a STOP; `next_in_line`: its line is already written behind the
+        holder's (see the module's docstring)."""
         self.stops += 1
         self._stops_pending += 1
         asked, self._stop_asked = self._stop_asked, asyncio.Event()
         asked.set()
         try:
-            async with self._line("stop"):
+            async with self._line("next" if next_in_line else "stop"):
                 yield
         finally:
             self._stops_pending -= 1
 
     @contextlib.asynccontextmanager
-    async def command(self, *, since: int | None = None) -> AsyncIterator[None]:
-        """The line for a command; with `since`, a stoppable one (see the module's docstring)."""
+    async def command(self, *, since: int | None = None, next_in_line: bool = False) -> AsyncIterator[None]:
+        """The line for a command; with `since`, a stoppable one (see the module's docstring).
+        `next_in_line`: its line is already written behind the holder's, so no STOP can
+        drop it any more (and `since` is not given)."""
         if since is not None:
             self.check(since)
-        async with self._line("command"):
+        async with self._line("next" if next_in_line else "command"):
             if since is not None:
                 self.check(since)
             yield
+
+    async def wait_unless_stopped(self, seconds: float, since: int) -> None:
+        """Without the line: let `seconds` pass, unless a STOP asks for the line (now, or
+        after `since`, a `stops` count) first: then StoppedFirst. For a move waiting to take
+        the line just before its synchronised start."""
+        self.check(since)
+        if seconds > 0:
+            asked = self._stop_asked
+            with contextlib.suppress(TimeoutError):
+                async with asyncio.timeout(seconds):
+                    await asked.wait()
+        self.check(since)
 
     @contextlib.asynccontextmanager
     async def poll(self) -> AsyncIterator[None]:

@@ -40,10 +40,19 @@ class LineHealth:
         self.kind: str | None = None
         self.fault: str | None = None
         self._trips: deque[tuple[float, int]] = deque(maxlen=SLOW_WINDOW)
+        # Running sums over the window: this runs after every answer of every poll.
+        self._took = 0.0
+        self._chars = 0
 
     def answered(self, elapsed_s: float, chars: int) -> None:
         """A write and its complete answer took `elapsed_s` for `chars` characters."""
+        if len(self._trips) == SLOW_WINDOW:
+            old_took, old_chars = self._trips[0]
+            self._took -= old_took
+            self._chars -= old_chars
         self._trips.append((elapsed_s, chars))
+        self._took += elapsed_s
+        self._chars += chars
         slow = self._slowness()
         if slow is not None:
             self._set("slow", slow)
@@ -53,12 +62,11 @@ class LineHealth:
     def _slowness(self) -> str | None:
         if len(self._trips) < SLOW_WINDOW:
             return None
-        took = sum(t for t, _ in self._trips)
-        wire = self.framing.wire_time_s(sum(c for _, c in self._trips))
-        trips = len(self._trips)
+        took, chars, trips = self._took, self._chars, len(self._trips)
+        wire = self.framing.wire_time_s(chars)
         if took <= max(SLOW_RATIO * wire + SLOW_SLACK_S * trips, SLOW_FLOOR_S * trips):
             return None
-        rate = sum(c for _, c in self._trips) / took
+        rate = chars / took
         nominal = 1.0 / self.framing.char_time_s
         return (
             f"the device answers slowly: the last {len(self._trips)} exchanges took {took * 1000:.0f} ms for "
@@ -69,6 +77,7 @@ class LineHealth:
     def failed(self, kind: str, message: str) -> None:
         """An exchange failed: `kind` is one of FAULT_KINDS."""
         self._trips.clear()  # the next window starts after the failure
+        self._took, self._chars = 0.0, 0
         self._set(kind, message)
 
     def _set(self, kind: str | None, message: str | None) -> None:

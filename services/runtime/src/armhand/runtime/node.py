@@ -24,6 +24,7 @@ import zenoh
 
 from armhand.runtime.errors import NoService, Refused, RequestTimeout
 from armhand.runtime.identity import CALLER
+from armhand.runtime.latest_sample import LatestSample
 from armhand.runtime.logs import EventLog
 from armhand.runtime.publisher import StampedPublisher
 from armhand.schemas import DEFAULT_MAX_PAYLOAD, BadRequest, KeySpace, decode, encode, refusal
@@ -321,6 +322,18 @@ class Node:
         subscriber = self.session.declare_subscriber(key, zenoh.handlers.Callback(on_sample, indirect=_INDIRECT))
         self._declared.append(subscriber)
         return subscriber
+
+    def keep_latest(self, key: str) -> LatestSample:
+        """The newest sample on `key`, kept on Zenoh's thread without waking the loop (see
+        latest_sample): for a stream read now and then rather than followed."""
+        latest = LatestSample()
+
+        def on_sample(sample: zenoh.Sample) -> None:  # Zenoh thread
+            latest.keep(sample.payload.to_bytes())
+
+        subscriber = self.session.declare_subscriber(key, zenoh.handlers.Callback(on_sample, indirect=_INDIRECT))
+        self._declared.append(subscriber)
+        return latest
 
     def watch_alive(self, key_expr: str, handler: AliveHandler) -> zenoh.Subscriber[Any]:
         """`handler(key, alive)` on the event loop when a liveliness token comes or goes.

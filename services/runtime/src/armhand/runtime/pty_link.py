@@ -9,6 +9,13 @@ to the configured framing: a byte is handed over only once its last bit would ha
 crossed a real line (8N1 at 115200: 86.8 µs a character; 8E2 at 9600: 1.25 ms).
 A reply of k bytes thus never arrives sooner than k character times after it was sent.
 
+The bytes of one write (an answer) go over together, when the last of them is due, rather
+than one by one: the reader then wakes once per answer instead of once per character
+(at 9600 baud a timer, a pty write and a driver wake-up every 1.25 ms cost more CPU than
+the rest of the cell at rest). No byte arrives earlier than a real line would deliver it;
+the earlier bytes of an answer arrive later, which no request/answer driver can tell
+from a device that answers a little slower, since it reads up to the terminator anyway.
+
 Shared by the SSC-32 (115200 8N1) and CR1 (9600 8E2) simulators.
 """
 
@@ -44,7 +51,9 @@ class _Pacer:
     """Releases queued bytes no faster than one per character time.
 
     Bytes queued while the line is idle start at once; bytes queued while earlier ones are
-    still "on the wire" follow them back to back, as a UART shifts them out.
+    still "on the wire" follow them back to back, as a UART shifts them out. They are
+    released in bursts (see `release_at`): when the last byte pending at the time of asking
+    is due, everything due then goes at once.
     """
 
     def __init__(self, char_time_s: float) -> None:
@@ -73,8 +82,12 @@ class _Pacer:
         self._head_start = self._line_free_at
         return data
 
-    def next_due_at(self) -> float | None:
-        return self._head_start + self.char_time_s if self.pending else None
+    def release_at(self) -> float | None:
+        """When every byte pending now has crossed the line (None if nothing is pending).
+
+        One wake-up per burst, not per character; bytes queued after this was asked follow
+        in the next burst, so a later write never holds back an earlier one."""
+        return self._head_start + len(self.pending) * self.char_time_s if self.pending else None
 
     def clear(self) -> None:
         self.pending.clear()
@@ -183,12 +196,12 @@ class PtyLink:
 
     async def drain(self) -> None:
         """Wait until every queued output byte has been sent."""
-        while self._master is not None and self._output.pending:
-            await asyncio.sleep(self.framing.char_time_s)
+        while self._master is not None and (when := self._output.release_at()) is not None:
+            await asyncio.sleep(max(when - self._loop.time(), self.framing.char_time_s))
 
     def _schedule_output(self) -> None:
         if self._output_timer is None:
-            when = self._output.next_due_at()
+            when = self._output.release_at()
             if when is not None:
                 self._output_timer = self._loop.call_at(when, self._release_output)
 
@@ -233,7 +246,7 @@ class PtyLink:
 
     def _schedule_input(self) -> None:
         if self._input_timer is None:
-            when = self._input.next_due_at()
+            when = self._input.release_at()
             if when is not None:
                 self._input_timer = self._loop.call_at(when, self._release_input)
 

@@ -110,8 +110,19 @@ class SerialClosed(ConnectionError):
     """The port is closed or the device went away (unplugged, simulator stopped)."""
 
 
+def _settle(waiter: asyncio.Future[None]) -> None:
+    if not waiter.done():
+        waiter.set_result(None)
+
+
 class _BufferingProtocol(asyncio.Protocol):
-    """Collects received bytes; wakes the one reader waiting for more."""
+    """Collects received bytes; wakes the one reader waiting for more.
+
+    A reader may say what it waits for (`ready`): the serial driver hands over bytes as
+    the line delivers them, at 9600 baud often one per read, and waking the reader for
+    each of them (a loop turn, a timeout armed and cancelled) cost more than everything
+    else the arm server does at rest. The test is run on every arrival instead, which is
+    a search in a buffer shorter than one answer."""
 
     def __init__(self) -> None:
         self.buffer = bytearray()
@@ -119,31 +130,48 @@ class _BufferingProtocol(asyncio.Protocol):
         self.lost: BaseException | None = None
         self.closed = False
         self._waiter: asyncio.Future[None] | None = None
+        self._ready: Callable[[], bool] | None = None
+        self.closed_event = asyncio.Event()
 
     def connection_made(self, transport: asyncio.BaseTransport) -> None:
         self.transport = transport  # type: ignore[assignment]
 
     def data_received(self, data: bytes) -> None:
         self.buffer.extend(data)
-        self._wake()
+        if self._ready is None or self._ready():
+            self._wake()
 
     def connection_lost(self, exc: Exception | None) -> None:
         self.closed = True
         self.lost = exc
+        self.closed_event.set()
         self._wake()
 
     def _wake(self) -> None:
-        if self._waiter is not None and not self._waiter.done():
-            self._waiter.set_result(None)
+        if self._waiter is not None:
+            _settle(self._waiter)
 
-    async def wait_for_data(self) -> None:
+    async def wait_for_data(self, ready: Callable[[], bool] | None = None, deadline: float | None = None) -> None:
+        """Until bytes arrive (with `ready`: until it holds after an arrival), the link
+        closes or the loop's clock reaches `deadline`, whichever comes first.
+
+        The deadline is a timer on the waiter, not an `asyncio.timeout` around the await:
+        this runs once per answer, and a timeout scope (a cancellation armed, rescheduled
+        and undone) costs several times more. A cancellation of the reader still arrives
+        as CancelledError from the await, never swallowed."""
         if self._waiter is not None:
             raise RuntimeError("another coroutine is already reading this serial link")
-        self._waiter = asyncio.get_running_loop().create_future()
+        loop = asyncio.get_running_loop()
+        waiter = self._waiter = loop.create_future()
+        self._ready = ready
+        timer = None if deadline is None else loop.call_at(deadline, _settle, waiter)
         try:
-            await self._waiter
+            await waiter
         finally:
             self._waiter = None
+            self._ready = None
+            if timer is not None:
+                timer.cancel()
 
 
 class SerialLink:
@@ -208,6 +236,11 @@ class SerialLink:
     def is_open(self) -> bool:
         return not self._protocol.closed and not self._transport.is_closing()
 
+    async def wait_closed(self) -> None:
+        """Until the port closes (closed here, or the device went away), without polling
+        `is_open`: a watcher between exchanges then costs no wake-ups."""
+        await self._protocol.closed_event.wait()
+
     @property
     def in_waiting(self) -> int:
         """Bytes received and not yet read."""
@@ -238,30 +271,34 @@ class SerialLink:
         if not separator:
             raise ValueError("separator must not be empty")
 
+        buffer = self._protocol.buffer
+
         def take() -> bytes | None:
-            index = self._protocol.buffer.find(separator)
+            index = buffer.find(separator)
             if index < 0:
                 return None
             end = index + len(separator)
-            data = bytes(self._protocol.buffer[:end])
-            del self._protocol.buffer[:end]
+            data = bytes(buffer[:end])
+            del buffer[:end]
             return data
 
-        return await self._read(take, timeout, f"{separator!r}")
+        return await self._read(take, lambda: separator in buffer, timeout, f"{separator!r}")
 
     async def read_exactly(self, n: int, timeout: float | None = None) -> bytes:
         """Exactly `n` bytes."""
         if n < 0:
             raise ValueError("n must be >= 0")
 
+        buffer = self._protocol.buffer
+
         def take() -> bytes | None:
-            if len(self._protocol.buffer) < n:
+            if len(buffer) < n:
                 return None
-            data = bytes(self._protocol.buffer[:n])
-            del self._protocol.buffer[:n]
+            data = bytes(buffer[:n])
+            del buffer[:n]
             return data
 
-        return await self._read(take, timeout, f"{n} bytes")
+        return await self._read(take, lambda: len(buffer) >= n, timeout, f"{n} bytes")
 
     def _round_trip_done(self, now: float, received: int) -> None:
         started, self._trip_started = self._trip_started, None
@@ -292,7 +329,8 @@ class SerialLink:
             discarded += self.discard_input()
         return bytes(discarded)
 
-    async def _read(self, take: Callable[[], bytes | None], timeout: float | None, what: str) -> bytes:
+    async def _read(self, take: Callable[[], bytes | None], ready: Callable[[], bool], timeout: float | None,
+                    what: str) -> bytes:
         loop = asyncio.get_running_loop()
         deadline = None if timeout is None else loop.time() + timeout
         while True:
@@ -302,18 +340,13 @@ class SerialLink:
                 return data
             # Data that arrived before the link closed is still served above.
             self._check_open()
-            remaining = None if deadline is None else deadline - loop.time()
-            if remaining is not None and remaining <= 0:
+            if deadline is not None and loop.time() >= deadline:
                 raise SerialTimeout(f"no {what} from {self.url} within {timeout} s "
                                     f"({len(self._protocol.buffer)} bytes buffered)")
-            # asyncio.timeout, not wait_for: on Python 3.11 wait_for can swallow a
-            # cancellation that arrives together with the data, and a cancelled poll
-            # loop would then run on forever.
-            try:
-                async with asyncio.timeout(remaining):
-                    await self._protocol.wait_for_data()
-            except TimeoutError:
-                pass  # loop once more: take() or raise SerialTimeout with the message above
+            # Not asyncio.wait_for: on Python 3.11 it can swallow a cancellation that
+            # arrives together with the data, and a cancelled poll loop would then run on
+            # forever. The waiter's own deadline has no such race (see wait_for_data).
+            await self._protocol.wait_for_data(ready, deadline)
 
     async def close(self) -> None:
         """Close the port and wait until the library has released it."""

@@ -14,7 +14,7 @@ import sys
 import time
 from collections.abc import Callable
 
-HELP = "benchmarks (kin, arm, hand, stop, coord, monitor, load)"
+HELP = "benchmarks (kin, arm, hand, stop, coord, monitor, start, rest, load)"
 DESCRIPTION = """Run benchmarks on this machine and print their tables.
 
   kin   FK/IK throughput at N = 1, 100, 10,000, with the peers that are installed
@@ -23,12 +23,20 @@ DESCRIPTION = """Run benchmarks on this machine and print their tables.
         arm and targets, after checking they model the same arm, and the ratios; and the
         kinematics service's round trip next to a raw Zenoh echo (the transport's floor)
   arm   arm server: state rate against the link's maximum, command latency
-  hand  hand server: command latency, wire time of a 16-servo move, state rate
+  hand  hand server: state rate against the link, a move handed to the port and onto the
+        line next to a Zenoh echo, the lead a synchronised start needs, CPU at rest of the
+        server and the SSC-32 simulator
   stop  a STOP's request to its bytes on the line while a moving device is polled (arm,
         hand), and the coordinator's abort to both STOPs on the wires (a STOP sent to it,
         a CR1 alarm)
-  coord start and end skew of synchronised arm+hand steps, as the simulators saw them
+  coord start and end skew of synchronised arm+hand steps, as the simulators saw them; the
+        pick-and-place's time per step, predicted against measured and against what the
+        simulators did
   monitor  the Rerun monitor's CPU cost at the devices' full state rates
+  start each process's CPU to alive and to its kernels loaded; `armhand up --sim` to every
+        service alive and both devices connected, `armhand demo` whole, warm and on an empty
+        kernel cache
+  rest  CPU of every process of `armhand up --sim` over 10 s at rest, with the state rates
   load  the cell on simulators (every service its own process) with N subscriber processes
         and M commanding clients: state delivery, event seq gaps, command latency, RSS of
         every process (60 s when asked for alone, 10 s within the whole report)
@@ -48,8 +56,13 @@ PARTS: dict[str, list[tuple[str, str, str, str]]] = {
         ("STOP request to STOP bytes", "armhand.tools.bench.stop", "run_stop_bench", "format_rows"),
         ("coordinator abort to both STOPs", "armhand.tools.bench.stop_abort", "run_abort_bench", "format_rows"),
     ],
-    "coord": [("coordinator sync skew", "armhand.tools.bench.coord", "run_coord_bench", "format_rows")],
+    "coord": [
+        ("coordinator sync skew", "armhand.tools.bench.coord", "run_coord_bench", "format_rows"),
+        ("coordinator sequence timing", "armhand.tools.bench.coord", "run_sequence_bench", "format_sequence_rows"),
+    ],
     "monitor": [("monitor cost", "armhand.tools.bench.monitor", "run_monitor_bench", "format_rows")],
+    "start": [("start-up", "armhand.tools.bench.startup", "run_start_bench", "format_rows")],
+    "rest": [("CPU at rest", "armhand.tools.bench.rest", "run_rest_bench", "format_rows")],
     "load": [("load on the simulated cell", "armhand.tools.load.run", "run_load_bench", "format_rows")],
 }
 # The load part's length: 60 s when asked for alone, shorter within the whole report.

@@ -1,32 +1,44 @@
 """`armhand bench hand`: the hand server against the SSC-32 simulator on a real pty.
 
-Measured in one process (simulator, server and client share one event loop, so every
-number includes that contention): HandState rate next to the polling's physical maximum
-at the baud, and command latency from the Zenoh request to the first byte on the line
-and to the reply, next to the wire time of a 16-servo group move."""
+Line and latency rows are measured in one process (simulator, server and client share one
+event loop, so every number includes that contention): HandState rate next to the
+polling's physical maximum at the baud; a move's request to its first byte on the line,
+both as handed to the port and as it starts on the simulated wire (behind whatever the
+server had written before), next to a Zenoh echo answered from the server's loop in the
+same run; request to reply; the lead a synchronised start needs. CPU at rest is measured
+on the processes a cell runs (`armhand sim ssc32`, `armhand serve hand`) at their own
+state rate. Each row carries its goal (None: for reference) and the figure of this run."""
 
 from __future__ import annotations
 
 import asyncio
+import math
+import os
 import socket
 import tempfile
 import time
+from collections import deque
 from pathlib import Path
 
 import numpy as np
 
+from armhand.client import Refused
 from armhand.client.cell import Cell
 from armhand.hand.calibration_file import default_calibration
 from armhand.hand.protocol import GroupMove, QueryMoving, QueryPulses, encode
 from armhand.hand.server import HandServer
-from armhand.hand.server.poller import POLL_CHUNK
 from armhand.hand.simulator import Ssc32Simulator
 from armhand.runtime import Node
 from armhand.runtime.zenoh_config import build_config
 from armhand.schemas import KeySpace
 
 PREFIX = "armhand-bench"
-STATE_HZ = 1000.0
+STATE_HZ = 1000.0  # as fast as the line allows
+FIRST_BYTE_GOAL_MS = 1.5
+RATE_GOAL = 0.9  # of the link maximum
+CPU_GOAL_PERCENT = 2.0
+SYNC_LEADS_MS = (6, 10, 15, 20, 30, 50)
+SYNC_LATE_TOLERANCE_MS = 1.0  # later than the longest lead's lateness by this: the lead was short
 
 
 def _endpoint() -> str:
@@ -35,89 +47,266 @@ def _endpoint() -> str:
         return f"tcp/127.0.0.1:{s.getsockname()[1]}"
 
 
-async def _bench(baud: int, moves: int, state_seconds: float) -> list[dict]:
-    cal = default_calibration()
-    endpoint = _endpoint()
-    folder = Path(tempfile.mkdtemp(prefix="armhand-bench-"))
-    sim = Ssc32Simulator(baud=baud, link_path=str(folder / "ssc32"), initial_pulses=dict.fromkeys(cal.channels, 1500))
-    await sim.start()
-    node = await Node.open(build_config(listen=[endpoint], multicast_scouting=False), KeySpace(PREFIX), "hand")
-    server = HandServer(node, str(folder / "ssc32"), cal, baud=baud, state_hz=STATE_HZ)
-    stop = asyncio.Event()
-    task = asyncio.create_task(server.run(stop))
-    cell = Cell(await Node.open(build_config(connect=[endpoint], multicast_scouting=False), KeySpace(PREFIX), "bench"))
-    arrivals: list[float] = []
-    sim.pty.input_tap = lambda data, t: arrivals.append(t) if data.startswith(b"#") else None
-    try:
+def _p(values: list[float], q: float) -> float:
+    if not values:
+        return float("nan")
+    # A refused start counts as infinitely late: take a sample rather than interpolate with it.
+    method = "higher" if any(math.isinf(v) for v in values) else "linear"
+    return float(np.nanpercentile(values, q, method=method))
+
+
+def _row(measure: str, value: float, unit: str, goal: str | None, met: bool | None = None,
+         reference: float | None = None, reference_is: str = "") -> dict:
+    return {"measure": measure, "value": value, "unit": unit, "goal": goal, "met": met,
+            "reference": reference, "reference_is": reference_is}
+
+
+class _InProcess:
+    """Simulator, server and a client on this loop."""
+
+    def __init__(self, baud: int) -> None:
+        self.cal = default_calibration()
+        self.endpoint = _endpoint()
+        folder = Path(tempfile.mkdtemp(prefix="armhand-bench-"))
+        self.port = str(folder / "ssc32")
+        self.sim = Ssc32Simulator(baud=baud, link_path=self.port,
+                                  initial_pulses=dict.fromkeys(self.cal.channels, 1500))
+        self.baud = baud
+
+    async def __aenter__(self) -> _InProcess:
+        await self.sim.start()
+        self.node = await Node.open(build_config(listen=[self.endpoint], multicast_scouting=False),
+                                    KeySpace(PREFIX), "hand")
+        self.server = HandServer(self.node, self.port, self.cal, baud=self.baud, state_hz=STATE_HZ)
+        self._stop = asyncio.Event()
+        self._task = asyncio.create_task(self.server.run(self._stop))
+        self.cell = Cell(await Node.open(build_config(connect=[self.endpoint], multicast_scouting=False),
+                                         KeySpace(PREFIX), "bench"))
         async with asyncio.timeout(20):
-            while not server.link.connected:
+            while not self.server.link.connected:
                 await asyncio.sleep(0.02)
         await asyncio.sleep(0.5)
+        return self
 
-        count = 0
+    async def __aexit__(self, *exc: object) -> None:
+        self.cell.close()
+        self._stop.set()
+        await self._task
+        self.node.close()
+        await self.sim.stop()
 
-        def on_state(_key: str, _payload: bytes) -> None:
-            nonlocal count
-            count += 1
 
-        cell.node.subscribe(node.keys.hand_state, on_state)
+async def _state_rate(bench: _InProcess, seconds: float) -> float:
+    count = 0
+
+    def on_state(_key: str, _payload: bytes) -> None:
+        nonlocal count
+        count += 1
+
+    bench.cell.node.subscribe(bench.node.keys.hand_state, on_state)
+    await asyncio.sleep(0.3)
+    count = 0
+    await asyncio.sleep(seconds)
+    return count / seconds
+
+
+async def _echo(bench: _InProcess, n: int) -> list[float]:
+    """Round trips (s) of an empty query answered from the server's event loop."""
+    import zenoh
+
+    loop = asyncio.get_running_loop()
+    key = bench.node.keys.prefix + "/bench/echo"
+
+    def on_query(query: zenoh.Query) -> None:  # Zenoh thread -> the server's loop, as commands go
+        def answer() -> None:
+            query.reply(query.key_expr, b"\x80")
+            query.drop()
+
+        loop.call_soon_threadsafe(answer)
+
+    queryable = bench.node.session.declare_queryable(key, zenoh.handlers.Callback(on_query))
+    try:
         await asyncio.sleep(0.3)
-        count = 0
-        await asyncio.sleep(state_seconds)
-        state_rate = count / state_seconds
-
-        lo, hi = cal.usable_lo, cal.usable_hi
-        poses = [lo + f * (hi - lo) for f in (0.3, 0.6)]
-        for q in poses:
-            q[0, :4] = 0.0
-        to_first_byte, to_reply = [], []
-        for i in range(moves):
-            arrivals.clear()
+        times = []
+        for _ in range(n + 5):
+            await asyncio.sleep(0.005)
             start = time.monotonic()
-            await cell.hand.move(poses[i % 2], ms=0, mode="now")
-            end = time.monotonic()
-            to_reply.append(end - start)
-            to_first_byte.append(arrivals[0] - start if arrivals else float("nan"))
+            await bench.cell.node.request(key, b"\x80", timeout=5.0)
+            times.append(time.monotonic() - start)
+        return times[5:]
     finally:
-        cell.close()
-        stop.set()
-        await task
-        node.close()
-        await sim.stop()
+        queryable.undeclare()
 
-    framing = server.framing
-    channels = tuple(sorted(cal.channels))
-    chunks = [channels[i : i + POLL_CHUNK] for i in range(0, len(channels), POLL_CHUNK)]
-    poll_chars = 2 + 1 + sum(len(encode(QueryPulses(c))) + len(c) for c in chunks)  # Q + its answer, QPs + answers
-    poll_cycle_s = framing.wire_time_s(poll_chars)
-    move_line = encode(GroupMove.from_pulses(cal.check_joints(poses[0]).pulses, time_ms=0)) + encode(QueryMoving())
-    move_wire_s = framing.wire_time_s(len(move_line) + 1)
-    ms = lambda values: float(np.nanpercentile(values, 50) * 1e3)  # noqa: E731
-    p99 = lambda values: float(np.nanpercentile(values, 99) * 1e3)  # noqa: E731
+
+def _phase(bench: _InProcess, i: int) -> float:
+    """A pause before request `i` that lands it anywhere in the poll cycle after a reply."""
+    cycle_s = bench.server.line.poll_exchange_s(bench.server.model.channels) + 0.003
+    return 0.002 + cycle_s * ((i * 0.618034) % 1.0)
+
+
+def _poses(bench: _InProcess) -> list[np.ndarray]:
+    lo, hi = bench.cal.usable_lo, bench.cal.usable_hi
+    poses = [lo + f * (hi - lo) for f in (0.3, 0.6)]
+    for q in poses:
+        q[0, :4] = 0.0
+    return poses
+
+
+async def _moves(bench: _InProcess, n: int) -> tuple[list[float], list[float], list[float]]:
+    """Per move (s): request -> handed to the port, -> first byte started on the wire, -> reply."""
+    written: list[float] = []
+    bench.sim.pty.input_tap = lambda data, t: written.append(t) if data.startswith(b"#") else None
+    poses = _poses(bench)
+    to_port, to_wire, to_reply = [], [], []
+    try:
+        for i in range(n):
+            written.clear()
+            mark = len(bench.sim.line_starts)
+            await asyncio.sleep(_phase(bench, i))
+            start = time.monotonic()
+            await bench.cell.hand.move(poses[i % 2], ms=0, mode="now")
+            to_reply.append(time.monotonic() - start)
+            to_port.append(written[0] - start if written else float("nan"))
+            starts = [s.at for s in list(bench.sim.line_starts)[mark:] if s.first == ord("#")]
+            to_wire.append(starts[0] - start if starts else float("nan"))
+    finally:
+        bench.sim.pty.input_tap = None
+    return to_port, to_wire, to_reply
+
+
+async def _sync_lateness(bench: _InProcess, lead_s: float, n: int) -> list[float]:
+    """Per synchronised move with `start_at` `lead_s` ahead of the request: how late (s)
+    its line ended on the wire after start_at (negative: early; inf: refused as already past)."""
+    poses = _poses(bench)
+    loop = asyncio.get_running_loop()
+    char = bench.sim.framing.char_time_s
+    late = []
+    for i in range(n):
+        await asyncio.sleep(_phase(bench, i))
+        mark = len(bench.sim.line_starts)
+        q = poses[i % 2]
+        line = encode(GroupMove.from_pulses(bench.cal.check_joints(q).pulses, time_ms=0))
+        start_at = time.time() + lead_s
+        try:
+            await bench.cell.hand.command("move", q=q.tolist(), ms=0, mode="now", start_at=start_at)
+        except Refused:  # already past when it reached the server (a loaded machine): never on time
+            late.append(math.inf)
+            continue
+        wall_minus_loop = time.time() - loop.time()
+        starts = [s.at for s in list(bench.sim.line_starts)[mark:] if s.first == ord("#")]
+        if starts:
+            late.append(starts[0] + len(line) * char + wall_minus_loop - start_at)
+    return late
+
+
+async def _in_process(baud: int, moves: int, state_seconds: float, sync_moves: int) -> list[dict]:
+    async with _InProcess(baud) as bench:
+        rate = await _state_rate(bench, state_seconds)
+        echo = await _echo(bench, moves)
+        bench.sim.line_starts = deque()  # unbounded while timed: positions in it stay valid
+        to_port, to_wire, to_reply = await _moves(bench, moves)
+        leads = SYNC_LEADS_MS if sync_moves else ()
+        sync = {lead: await _sync_lateness(bench, lead / 1e3, sync_moves) for lead in leads}
+        framing = bench.server.framing
+        channels = bench.server.model.channels
+        poll_s = bench.server.line.poll_exchange_s(channels)
+        move_line = encode(GroupMove.from_pulses(bench.cal.check_joints(_poses(bench)[0]).pulses, time_ms=0))
+
+    request = encode(QueryPulses(channels)) + encode(QueryMoving())
+    link_max = 1 / poll_s
+    move_wire_s = framing.wire_time_s(len(move_line) + len(encode(QueryMoving())) + 1)
+    ms = 1e3
+    rows = [
+        _row("HandState rate", rate, "msg/s", f">= {RATE_GOAL:.0%} of the link maximum",
+             rate >= RATE_GOAL * link_max, link_max,
+             f"link maximum: one QP line for {len(channels)} servos + Q ({len(request)} bytes out, "
+             f"{len(channels) + 1} back) at {framing}; measured {rate / link_max:.0%}"),
+        _row("Zenoh echo from the server's loop (p50)", _p(echo, 50) * ms, "ms", None),
+        _row("Zenoh echo from the server's loop (p99)", _p(echo, 99) * ms, "ms", None),
+        _row("move: request -> handed to the port (p50)", _p(to_port, 50) * ms, "ms", None),
+        _row("move: request -> handed to the port (p99)", _p(to_port, 99) * ms, "ms", None),
+        _row("move: request -> first byte on the line (p50)", _p(to_wire, 50) * ms, "ms", None,
+             reference=_p(echo, 50) * ms, reference_is="Zenoh echo p50, same run"),
+        _row("move: request -> first byte on the line (p99)", _p(to_wire, 99) * ms, "ms",
+             f"<= {FIRST_BYTE_GOAL_MS} ms", _p(to_wire, 99) * ms <= FIRST_BYTE_GOAL_MS,
+             _p(echo, 99) * ms, "Zenoh echo p99, same run"),
+        _row("move: request -> reply (p50)", _p(to_reply, 50) * ms, "ms", None, None, move_wire_s * ms,
+             f"wire time of a 16-servo move + Q at {framing}"),
+        _row("move: request -> reply (p99)", _p(to_reply, 99) * ms, "ms", None, None, move_wire_s * ms, "same"),
+    ]
+    if sync:
+        # Late by the loop's timer accuracy at any lead: the lead a start needs is the least
+        # one whose lateness is within the tolerance of that floor (the longest lead's).
+        floor = _p(sync[max(sync)], 50) * ms
+        needed = next((lead for lead, late in sync.items()
+                       if _p(late, 50) * ms <= floor + SYNC_LATE_TOLERANCE_MS), None)
+        for lead, late in sync.items():
+            rows.append(_row(f"synchronised start, {lead} ms lead: move line end - start_at (p99)",
+                             _p(late, 99) * ms, "ms", None, None, _p(late, 50) * ms, "p50"))
+        rows.append(_row("synchronised start: least lead the hand needs", float(needed or "nan"), "ms",
+                         None, None, move_wire_s * ms,
+                         f"wire time of the move + Q; needed: p50 late within {SYNC_LATE_TOLERANCE_MS:g} ms "
+                         f"of the {max(sync)} ms lead's ({floor:.2f} ms)"))
+    return rows
+
+
+def _cpu_seconds(pid: int) -> float:
+    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+async def _at_rest(seconds: float) -> list[dict]:
+    """The simulator and the hand server as a cell runs them (own processes, default state
+    rate): CPU over `seconds` at rest, with the state rate seen by a subscriber."""
+    from armhand.cell.supervisor import Supervisor
+
+    supervisor = Supervisor(PREFIX + "-rest", log_level="warning")
+    port = str(supervisor.workdir / "ssc32")
+    count = 0
+
+    def on_state(_key: str, _payload: bytes) -> None:
+        nonlocal count
+        count += 1
+
+    try:
+        router = await supervisor.start_router()
+        sim = await supervisor.spawn("sim ssc32", "sim", "ssc32", "--link", port, "--initial-pulse", "1500",
+                                     ready_word="simulator on", network=False)
+        hand = await supervisor.spawn("hand", "serve", "hand", "--port", port)
+        await supervisor.wait_alive(["hand"])
+        router.subscribe(router.keys.hand_state, on_state)
+        await asyncio.sleep(2.0)  # start-up's CPU is not rest
+        assert sim.process is not None and hand.process is not None
+        pids = {"SSC-32 simulator": sim.process.pid, "hand server": hand.process.pid}
+        before = {name: _cpu_seconds(pid) for name, pid in pids.items()}
+        count, started = 0, time.monotonic()
+        await asyncio.sleep(seconds)
+        elapsed = time.monotonic() - started
+        used = {name: _cpu_seconds(pid) - before[name] for name, pid in pids.items()}
+        rate = count / elapsed
+    finally:
+        await supervisor.stop()
     return [
-        {"measure": "HandState rate", "value": state_rate, "unit": "msg/s",
-         "reference": 1 / poll_cycle_s,
-         "reference_is": f"link maximum for Q + {len(chunks)} QP exchanges at {framing}"},
-        {"measure": "move: request -> first byte on the line (p50)", "value": ms(to_first_byte), "unit": "ms",
-         "reference": None, "reference_is": ""},
-        {"measure": "move: request -> first byte on the line (p99)", "value": p99(to_first_byte), "unit": "ms",
-         "reference": None, "reference_is": ""},
-        {"measure": "move: request -> reply (p50)", "value": ms(to_reply), "unit": "ms",
-         "reference": move_wire_s * 1e3, "reference_is": f"wire time of a 16-servo move + Q at {framing}"},
-        {"measure": "move: request -> reply (p99)", "value": p99(to_reply), "unit": "ms",
-         "reference": move_wire_s * 1e3, "reference_is": "same"},
-    ]  # fmt: skip
+        _row(f"CPU at rest: {name}", 100 * cpu / elapsed, "% core", f"<= {CPU_GOAL_PERCENT:g} %",
+             100 * cpu / elapsed <= CPU_GOAL_PERCENT, rate, f"HandState/s over {elapsed:.0f} s (own processes)")
+        for name, cpu in used.items()
+    ]
 
 
-def run_hand_bench(baud: int = 115200, moves: int = 200, state_seconds: float = 3.0) -> list[dict]:
-    return asyncio.run(_bench(baud, moves, state_seconds))
+def run_hand_bench(baud: int = 115200, moves: int = 200, state_seconds: float = 3.0, rest_seconds: float = 10.0,
+                   sync_moves: int = 40) -> list[dict]:
+    rows = asyncio.run(_in_process(baud, moves, state_seconds, sync_moves))
+    if rest_seconds > 0:
+        rows += asyncio.run(_at_rest(rest_seconds))
+    return rows
 
 
 def format_rows(rows: list[dict]) -> str:
-    lines = [f"{'measure':<48} {'value':>10}  {'unit':<6} {'reference':>10}  reference is"]
+    lines = [f"{'measure':<66} {'value':>9}  {'unit':<6} {'goal':<36} {'reference':>9}  reference is"]
     for r in rows:
         ref = f"{r['reference']:.2f}" if r["reference"] is not None else "-"
-        lines.append(f"{r['measure']:<48} {r['value']:>10.2f}  {r['unit']:<6} {ref:>10}  {r['reference_is']}")
+        goal = "-" if r["goal"] is None else f"{r['goal']} ({'met' if r['met'] else 'NOT met'})"
+        lines.append(f"{r['measure']:<66} {r['value']:>9.2f}  {r['unit']:<6} {goal:<36} {ref:>9}  {r['reference_is']}")
     return "\n".join(lines)
 
 

@@ -103,6 +103,7 @@ def run_kinematics_bench(
     two or more solutions).
     """
     arm = default_rv2a()
+    arm.load_kernels()  # else the first single-pose FKs run uncompiled while the kernels load
     rng = np.random.default_rng(seed)
     peers, missing = load_peers(arm) if include_peer else ([], {})
     rows: list[dict] = [_note_row(name, why) for name, why in missing.items()]

@@ -61,9 +61,12 @@ class ArmServer(DeviceServer):
         return self.ops
 
     async def prepare(self) -> None:
-        # Load (or compile) the kinematics kernels now, off the loop: the first move must not
-        # be the slow one.
-        await asyncio.to_thread(warmup)
+        # Load (or compile) the kernels a move is checked and followed with before serving, off
+        # the loop: alive means a move is taken at once. Loaded behind the liveliness token, a
+        # move that came first had to wait for them (seconds on a loaded machine, tens on an
+        # empty cache) and either outlived its client's patience or stalled the loop on numba's
+        # compiler lock.
+        await asyncio.to_thread(warmup, batch=False)
 
     def state(self) -> msg.ArmState:
         return self.model.to_state(connected=self.line.connected, moving=self.tracker.moving,

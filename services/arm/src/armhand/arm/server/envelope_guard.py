@@ -22,6 +22,7 @@ from numpy.typing import NDArray
 from armhand.kinematics import xyzabc_to_matrix
 from armhand.kinematics.envelope import BodyModel, Envelope, HandSegments, doubt_postures, postures_for
 from armhand.runtime import Node, Refused
+from armhand.runtime.latest_sample import LatestSample
 from armhand.schemas import BadRequest, decode
 from armhand.schemas.events import Event
 from armhand.schemas.hand import HandState
@@ -38,8 +39,9 @@ _MOVE_ENDS = ("done", "stopped", "error", "disconnected")
 
 
 class HandView:
-    """The hand's posture as the arm server last heard it. Fed on the event loop by the
-    subscriptions (`on_state`, `on_event`, `on_alive`); `postures()` answers a move's check."""
+    """The hand's posture as the arm server last heard it: its newest state (`follow`, read
+    when a move is checked; `on_state` for a state handed over directly), events and
+    liveliness on the event loop (`on_event`, `on_alive`); `postures()` answers a move's check."""
 
     def __init__(self) -> None:
         self._state_payload: bytes | None = None
@@ -50,6 +52,13 @@ class HandView:
         # the angles it was sent to, if the event said.
         self._move_since: float | None = None
         self._move_q: FloatArray | None = None
+        # States kept on Zenoh's thread and read when a move is checked: following the hand's
+        # ~90 states/s on the loop cost the arm server about 5 % of a core at rest.
+        self._latest: LatestSample | None = None
+        self._latest_count = 0
+
+    def follow(self, latest: LatestSample) -> None:
+        self._latest = latest
 
     def on_state(self, _key: str, payload: bytes) -> None:
         # Kept undecoded: states arrive up to 100 times a second, a move reads one.
@@ -70,6 +79,11 @@ class HandView:
         self._alive = alive
 
     def state(self) -> HandState | None:
+        sample = self._latest.latest if self._latest is not None else None
+        if sample is not None and sample.count != self._latest_count:
+            self._latest_count = sample.count
+            self.on_state("", sample.payload)
+            self._state_seen = sample.received_at
         if self._state is None and self._state_payload is not None:
             try:
                 self._state = decode(self._state_payload, HandState)
@@ -158,12 +172,12 @@ class EnvelopeGuard:
         self.envelope = envelope if envelope is not None else Envelope.from_file()
         self.hand = HandView()
         self._segments: tuple[bytes, HandSegments] | None = None
-        self.envelope.warm()  # the first move must not be the slow one
+        # Its kernels load with the server's others (ArmServer.prepare), not here on the loop.
 
     def watch(self, node: Node) -> None:
         """Follow the hand server's state, events and liveliness on `node`."""
         keys = node.keys
-        node.subscribe(keys.hand_state, self.hand.on_state)
+        self.hand.follow(node.keep_latest(keys.hand_state))
         node.subscribe(keys.hand_event, self.hand.on_event)
         node.watch_alive(keys.alive("hand"), self.hand.on_alive)
 

@@ -188,6 +188,18 @@ class ControllerLine:
             return (await self.ask_in_turn([command], since=since))[0]
         return await self.link.exchange(lambda link: self.talk(link, command, self._hold()), poll=poll)
 
+    async def poll(self, command: Command, still_wanted: Callable[[], bool]) -> Answer | None:
+        """A poll (after every command waiting), or None without a byte written if, once it
+        has the line, `still_wanted()` says no: a command that went first (a move, its
+        variable) can change what the poller should ask, and when."""
+
+        async def exchange(link: SerialLink) -> Answer | None:
+            if not still_wanted():
+                return None
+            return await self.talk(link, command, self._hold())
+
+        return await self.link.exchange(exchange, poll=True)
+
     async def stop(self, command: Command) -> Answer:
         """`command` (the STOP) in the STOP lane: after the exchange on the wire now, before
         anything else waiting; it drops every move waiting for the line or holding it."""

@@ -64,6 +64,11 @@ class ArmModel:
     servo: bool = False
     q: np.ndarray | None = None  # None until the first JPOSF
     alarm: msg.Alarm | None = None
+    # The state's joints, pose and FL1 as plain values, for the joints' bytes and the
+    # settings they were computed under: an arm at rest publishes ~30 states a second with
+    # joints that do not change, and FK plus the conversions were most of a state's cost.
+    _posed: tuple[bytes, ArmSettings, list[float], list[float], int] | None = field(
+        default=None, init=False, repr=False, compare=False)
 
     @classmethod
     def for_robot(cls, robot: RV2A) -> ArmModel:
@@ -85,18 +90,31 @@ class ArmModel:
         T, flag = self.robot.fk(q, tool=self.settings.tool_array, base=self.settings.base_array)
         return matrix_to_xyzabc(T), int(flag)
 
+    def _state_pose(self) -> tuple[list[float], list[float], int | None]:
+        """(q, pose, FL1) for the state, FK only when the joints or the settings changed."""
+        if self.q is None:
+            nan6 = [float("nan")] * 6
+            return nan6, list(nan6), None
+        key = self.q.tobytes()
+        cached = self._posed
+        if cached is None or cached[0] != key or cached[1] is not self.settings:
+            posed = self.pose_and_flag()
+            assert posed is not None  # q is set
+            cached = self._posed = (key, self.settings, self.q.tolist(), posed[0].tolist(), posed[1])
+        # Copies: a state's lists are its own, whoever holds it.
+        return list(cached[2]), list(cached[3]), cached[4]
+
     def to_state(self, *, connected: bool, moving: bool, fault: str | None = None) -> msg.ArmState:
         s = self.settings
-        nan6 = [float("nan")] * 6
-        posed = self.pose_and_flag()
+        q, pose, flag = self._state_pose()
         return msg.ArmState(
             connected=connected,
             control=self.control,
             servo=self.servo,
             moving=moving,
-            q=nan6 if self.q is None else [float(v) for v in self.q],
-            pose=nan6 if posed is None else [float(v) for v in posed[0]],
-            flag=None if posed is None else posed[1],
+            q=q,
+            pose=pose,
+            flag=flag,
             ovrd=s.ovrd, jovrd=s.jovrd, spd=float(s.spd), accel=list(s.accel),
             tool=list(s.tool), base=list(s.base),
             alarm=self.alarm, fault=fault,

@@ -2,17 +2,23 @@
 EXEC on acceptance, not on completion).
 
 A move counts as running from the controller's QoK until a DSTATE asked after that QoK
-shows the RUN bit clear *and* a JPOSF asked after that DSTATE has come back, so that when
-`wait_stop` returns (or a queued move starts) the joints in the state are the final ones.
-Line serial numbers order all of this (see `line`). Events: `accepted` at the QoK,
-`started` when a DSTATE first shows the move running (a move too short to be seen running
-gets it just before its end), then one of `done`, `stopped` (after STOP, SRVOFF or a 'now'
-pre-emption) or `error` (an alarm ended it, the link went away). A move someone else
-started (pendant, another PC) shows up as `started` with no op.
+shows the RUN bit clear. A move this server sent that ended on its own (no STOP, SRVOFF,
+'now' pre-emption or alarm) ends where it was planned to: the CR1 completes a move to its
+target, so its final joints are the plan's (`final_q`) and the move is over at that
+DSTATE; the poller still reads JPOSF next (unless a queued move takes the line first),
+and the state then carries the measured joints. Any other end (stopped, alarm, a move
+started outside this server) waits for a JPOSF asked after that DSTATE, so that when
+`wait_stop` returns (or a queued move starts) the joints in the state are where the arm
+really stopped. Line serial numbers order all of this (see `line`). Events: `accepted` at
+the QoK, `started` when a DSTATE first shows the move running (a move too short to be
+seen running gets it just before its end), then one of `done`, `stopped` (after STOP,
+SRVOFF or a 'now' pre-emption) or `error` (an alarm ended it, the link went away). A
+move someone else started (pendant, another PC) shows up as `started` with no op.
 
 The end time is only known to within a poll cycle: it lies between the last DSTATE that
 showed RUN and the first that did not. The events give the midpoint, with that
-half-width as `resolution_s`."""
+half-width as `resolution_s`. The poller times a DSTATE to reach the controller just
+after `predicted_end_at`, so that window is narrow when the model is right."""
 
 from __future__ import annotations
 
@@ -42,6 +48,17 @@ class RunningMove:
     end_serial: int = 0
     alarm_no: int = 0
 
+    @property
+    def predicted_end_at(self) -> float | None:
+        """When the model says the controller will end it (event-loop clock)."""
+        return None if self.predicted_s is None else self.started_at + self.predicted_s
+
+    @property
+    def ends_at_target(self) -> bool:
+        """Ended on its own, so where it was planned to end (see the module's docstring)."""
+        return (self.op is not None and self.final_q is not None and self.stop_reason is None
+                and self.alarm_no == 0)
+
 
 class MotionTracker:
     def __init__(self, emit: Emit) -> None:
@@ -49,6 +66,9 @@ class MotionTracker:
         self.current: RunningMove | None = None
         self.stop_generation = 0  # +1 on every STOP: queued 'wait' moves see it
         self.last_duration_s: float | None = None
+        # Moves waiting (mode 'wait') to be sent once the running one ends: the poller lets
+        # them have the line first when it does.
+        self.queued = 0
         self._idle = asyncio.Event()
         self._idle.set()
 
@@ -89,10 +109,12 @@ class MotionTracker:
 
     # -- what the controller said -----------------------------------------------------------
 
-    def on_dstate(self, serial: int, evaluated_at: float, running: bool, alarm_no: int) -> None:
+    def on_dstate(self, serial: int, evaluated_at: float, running: bool, alarm_no: int) -> np.ndarray | None:
+        """Returns the joints a move that just ended at its target ended at (the model takes
+        them until the next JPOSF), else None."""
         move = self.current
         if move is not None and serial <= move.serial:
-            return  # asked before the move was accepted: says nothing about it
+            return None  # asked before the move was accepted: says nothing about it
         if running:
             if move is None:
                 move = self.current = RunningMove(None, "started outside this server", serial, evaluated_at)
@@ -100,9 +122,13 @@ class MotionTracker:
             move.last_seen_running_at = evaluated_at
             move.ended_at = None
             self._announce_start(move)
-            return
+            return None
         if move is not None and move.ended_at is None:
             move.ended_at, move.end_serial, move.alarm_no = evaluated_at, serial, alarm_no
+            if move.ends_at_target:
+                self._finish(move)
+                return move.final_q
+        return None
 
     def on_joints(self, serial: int) -> None:
         move = self.current

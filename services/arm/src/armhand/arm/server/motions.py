@@ -16,14 +16,15 @@ gated at a time."""
 from __future__ import annotations
 
 import asyncio
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
-from armhand.arm.protocol import ArcMove, Command, Move, MoveLinear, Stop
+from armhand.arm.protocol import ArcMove, Command, Move, MoveLinear, QueryState, Stop
 from armhand.arm.server.envelope_guard import EnvelopeCheck, EnvelopeGuard
 from armhand.arm.server.model import ArmModel, ArmSettings
 from armhand.arm.server.motion_tracker import MotionTracker
+from armhand.arm.server.poller import END_POLL_AFTER_S
 from armhand.arm.server.requests import ArmRequests
 from armhand.arm.server.targets import (
     TEMPORARY_POSITIONS,
@@ -33,7 +34,7 @@ from armhand.arm.server.targets import (
     resolve_pose,
     resolve_relative,
 )
-from armhand.arm.server.validation import INLINE_GRID_POINTS, MotionCheck, MotionPlan
+from armhand.arm.server.validation import INLINE_GRID_POINTS, EnvelopeRefused, MotionCheck, MotionPlan
 from armhand.kinematics import RV2A, matrix_to_xyzabc
 from armhand.runtime import Refused
 from armhand.runtime.sync_start import check_start_at
@@ -44,6 +45,11 @@ __all__ = ["ArmMotions"]
 
 # A STOP decelerates in the ACCEL ramp time (at most 4 s at ACCEL 1); then a poll cycle sees it.
 _STOP_MARGIN_S = 2.0
+_QOK_CHARS = 4  # "QoK" CR
+# How long a queued move refused by the envelope waits for news of the hand (its state
+# after a move that ended with the arm's) before the refusal stands; the hand server
+# publishes its state every poll cycle (5 to 140 a second).
+_HAND_NEWS_S = 0.2
 
 
 @dataclass(frozen=True)
@@ -55,6 +61,9 @@ class PreparedMove:
     start_q: np.ndarray
     settings: ArmSettings
     envelope: EnvelopeCheck
+    variables: int = 0  # the variable mirror's generation it was checked against
+    envelope_checked: bool = True  # False: resolved and checked, all but against the envelope
+    ahead: frozenset[bytes] = frozenset()  # its variable lines written while the previous move ran
 
 
 class ArmMotions:
@@ -83,26 +92,92 @@ class ArmMotions:
         self.requests.require_link(op)
         if self.tracker.moving and mode is None:
             raise self._busy(op)
-        prepared = await self._prepare(command, op, self._expected_start(mode))
+        queued = mode == "wait" and self.tracker.moving
+        start_q = self._expected_start(mode)
+        try:
+            prepared = await self._prepare(command, op, start_q)
+        except EnvelopeRefused:
+            if not queued:
+                raise
+            # Checked with the hand as it is now; when its turn comes the hand may be
+            # elsewhere. Resolved (and its variable written ahead) all the same; the
+            # envelope is checked again then, before any byte of the statement.
+            prepared = await self._prepare(command, op, start_q, with_envelope=False)
         stops_before = self.tracker.stop_generation
-        waited = False
-        while True:
-            if mode == "wait" and self.tracker.moving:
-                await self.requests.wait_idle(WAIT_MODE_LIMIT_S, f"{op} (mode 'wait')")
-                waited = True
-            async with self._gate:
-                if mode == "wait" and self.tracker.stop_generation != stops_before:
-                    raise Refused("busy", f"a stop arrived while {op} waited for the running move to end; "
-                                          "nothing was sent")
-                if self.tracker.moving:
-                    if mode is None:
-                        raise self._busy(op)
-                    if mode == "wait":
-                        continue  # another move got the line first: wait for that one too
-                    await self._stop_for(op)
-                    admitted += 1
-                    waited = True
-                return await self._send(command, op, prepared, recheck=waited, since_stop=admitted)
+        if queued:
+            self.tracker.queued += 1
+        try:
+            if queued:
+                prepared = await self._write_setup_ahead(prepared, op)
+            while True:
+                recheck = False
+                if mode == "wait" and self.tracker.moving:
+                    await self.requests.wait_idle(WAIT_MODE_LIMIT_S, f"{op} (mode 'wait')")
+                async with self._gate:
+                    if mode == "wait" and self.tracker.stop_generation != stops_before:
+                        raise Refused("busy", f"a stop arrived while {op} waited for the running move to end; "
+                                              "nothing was sent")
+                    if self.tracker.moving:
+                        if mode is None:
+                            raise self._busy(op)
+                        if mode == "wait":
+                            continue  # another move got the line first: wait for that one too
+                        await self._stop_for(op)
+                        admitted += 1
+                        recheck = True  # stopped short of where it was going
+                    return await self._send(command, op, prepared, recheck=recheck, since_stop=admitted,
+                                            queued=queued)
+        finally:
+            if queued:
+                self.tracker.queued -= 1
+
+    async def _check_at_turn(self, command: msg.ArmMotion, op: str, queued: bool) -> PreparedMove:
+        """The check again, from where the arm is now. A queued move whose path meets the
+        envelope with the hand as last reported may belong with a hand move that ended
+        with the arm's (a synchronised step): the hand's state saying so comes from the hand
+        server a moment later; wait for it (briefly) before refusing."""
+        assert self.model.q is not None
+        try:
+            return await self._prepare(command, op, self.model.q.copy())
+        except EnvelopeRefused:
+            if not queued:
+                raise
+        base = self.model.settings.base_array
+        before = self.envelope.snapshot(base)
+        loop = asyncio.get_running_loop()
+        deadline = loop.time() + _HAND_NEWS_S
+        while loop.time() < deadline and before.same_hand(self.envelope.snapshot(base)):
+            await asyncio.sleep(0.005)
+        return await self._prepare(command, op, self.model.q.copy())
+
+    async def _write_setup_ahead(self, prepared: PreparedMove, op: str) -> PreparedMove:
+        """The queued move's temporary variable, written while the running move runs. If the
+        controller will not take it now, it goes with the statement as usual."""
+        if not prepared.setup or self.tracker.queued > 1 or not self._fits_before_end(prepared.setup):
+            # Moves queued behind this one share its temporary variable: only the first in
+            # line writes ahead (the rest write theirs with their statement).
+            return prepared
+        try:
+            await self.requests.send(list(prepared.setup), f"{op}'s target (ahead of its turn)")
+        except Refused:
+            return prepared
+        return replace(prepared, setup=(), variables=self.mirror.generation,
+                       ahead=frozenset(line.encode() for line in prepared.setup))
+
+    def _fits_before_end(self, lines: tuple[Command, ...]) -> bool:
+        """Whether writing `lines` (assignments, each answered QoK) now gains time: they
+        may push back the DSTATE the poller times for the running move's end (the manual's
+        spacing counts from each message's start), which is worth it only by less than
+        their own time on the wire, the time they would cost after the end."""
+        running = self.tracker.current
+        end = None if running is None else running.predicted_end_at
+        if end is None:
+            return True
+        line = self.requests.line
+        wire = line.framing.wire_time_s(sum(len(command.encode()) + _QOK_CHARS for command in lines))
+        first = asyncio.get_running_loop().time() + line.gap_remaining_s()
+        end_poll = end + END_POLL_AFTER_S - line.framing.wire_time_s(len(QueryState().encode()))
+        return first + max(line.move_gap_s * len(lines), wire) - end_poll < wire
 
     mov = mvs = mvj = mvt = mvr = mvr2 = mvr3 = mvc = move
 
@@ -127,17 +202,22 @@ class ArmMotions:
         await self.requests.wait_idle(stop_time + _STOP_MARGIN_S, f"{op} (mode 'now')")
 
     async def _send(self, command: msg.ArmMotion, op: str, prepared: PreparedMove, *, recheck: bool,
-                    since_stop: int) -> msg.MoveReply:
+                    since_stop: int, queued: bool = False) -> msg.MoveReply:
         if self.model.q is None:
             raise Refused("not_ready", "the arm's joints are not known yet (no joint report from the controller)")
-        if (recheck or prepared.settings is not self.model.settings or _moved(prepared.start_q, self.model.q)
+        if (recheck or not prepared.envelope_checked or prepared.settings is not self.model.settings
+                or _moved(prepared.start_q, self.model.q)
+                or prepared.variables != self.mirror.generation
                 or not prepared.envelope.same_hand(self.envelope.snapshot(self.model.settings.base_array))):
             # The arm is elsewhere now, or TOOL/BASE, speeds, variables or the hand's posture
             # may have changed while the move waited: check again from here (still before any byte).
-            prepared = await self._prepare(command, op, self.model.q.copy())
+            prepared = replace(await self._check_at_turn(command, op, queued), ahead=prepared.ahead)
         start_at = _start_at(command)
         check_start_at(start_at)  # again: waiting for the gate may have made it late
-        answers = await self.requests.send([*prepared.setup, prepared.statement], op, start_at=start_at,
+        # A variable this move wrote ahead that still holds the value needs no second line.
+        setup = [line for line in prepared.setup
+                 if not (line.encode() in prepared.ahead and self.mirror.holds(line))]
+        answers = await self.requests.send([*setup, prepared.statement], op, start_at=start_at,
                                            since_stop=since_stop)
         accepted = answers[-1]
         self.tracker.accepted(op, prepared.label, accepted.serial, accepted.evaluated_at,
@@ -146,13 +226,19 @@ class ArmMotions:
 
     # -- targets and checks ---------------------------------------------------------------------
 
-    async def _prepare(self, command: msg.ArmMotion, op: str, start_q: np.ndarray) -> PreparedMove:
+    async def _prepare(self, command: msg.ArmMotion, op: str, start_q: np.ndarray, *,
+                       with_envelope: bool = True) -> PreparedMove:
+        prepared = await self._check(command, op, start_q, with_envelope)
+        return replace(prepared, variables=self.mirror.generation, envelope_checked=with_envelope)
+
+    async def _check(self, command: msg.ArmMotion, op: str, start_q: np.ndarray,
+                     with_envelope: bool) -> PreparedMove:
         """Resolve on the event loop (it reads the mirror). Joint moves and MOV (a limit
         check, one IK: tens of microseconds) are checked right here; MVS and arcs follow
         their path through IK: here for a short path, in a worker thread for a long one."""
         settings = self.model.settings
         envelope = self.envelope.snapshot(settings.base_array)
-        check = MotionCheck(self.robot, settings, start_q, envelope)
+        check = MotionCheck(self.robot, settings, start_q, envelope if with_envelope else None)
         kind = type(command)
         if kind is msg.Mvj:
             target = resolve_joints(command.target, self.mirror, start_q)

@@ -3,8 +3,10 @@ denotes (for validation before the wire) and the temporary variable to set first
 
 A target is a variable name (`P1`, `P1*P3`, `P_CURR`), a MELFA vector or a 4x4. Vectors
 and matrices go to the controller through temporary variables this server owns (`PAH1`..
-`PAH3`, `JAH1`), set with `EXECPAH1=(...)(FL1,0)` right before the statement that uses
-them. Names must be ones this server assigned (`VariableMirror` keeps their values), or
+`PAH3`, `JAH1`), set with `EXECPAH1=(...)(FL1,0)` before the statement that uses them (right before it,
+or, for a move queued behind a running one, while that one runs: the controller serves
+assignments during RUN, and a running statement evaluated its target when it started).
+Names must be ones this server assigned (`VariableMirror` keeps their values), or
 system variables whose value it knows: a variable set by someone else cannot be checked,
 so it is refused rather than sent blind."""
 
@@ -14,7 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from armhand.arm.protocol import Command, LocalProtocolError, SetJoints, SetPosition
+from armhand.arm.protocol import Command, CopyJoints, CopyPosition, LocalProtocolError, SetJoints, SetPosition
 from armhand.arm.protocol.wire_format import check_joint_name, check_position_expression
 from armhand.arm.server.model import ArmSettings
 from armhand.kinematics import FL1_NAMES, matrix_to_xyzabc, xyzabc_to_matrix
@@ -72,6 +74,9 @@ class VariableMirror:
     def __init__(self) -> None:
         self.positions: dict[str, KnownPose] = {}
         self.joints: dict[str, np.ndarray] = {}
+        # +1 on every assignment the controller accepted: a move checked against the
+        # variables at one count must be checked again if it is sent at another.
+        self.generation = 0
 
     def position(self, name: str, current: KnownPose | None, settings: ArmSettings) -> KnownPose:
         if name == "P_CURR":
@@ -101,8 +106,22 @@ class VariableMirror:
                                          f"the move; set it first with set_joints (name {name!r}, q or current: true)")
         return known
 
+    def holds(self, command: Command) -> bool:
+        """Whether the controller already holds what this literal assignment would write
+        (as this server last wrote it): a move checked again need not write it again."""
+        if isinstance(command, SetPosition):
+            known = self.positions.get(command.name)
+            return (known is not None and known.flag == command.flag1
+                    and np.array_equal(known.xyzabc, np.array(command.pose, dtype=float)))
+        if isinstance(command, SetJoints):
+            q = self.joints.get(command.name)
+            return q is not None and np.array_equal(q, np.array(command.q, dtype=float))
+        return False
+
     def record(self, command: Command) -> None:
         """Remember a literal assignment the controller accepted."""
+        if isinstance(command, (SetPosition, SetJoints, CopyPosition, CopyJoints)):
+            self.generation += 1
         if isinstance(command, SetPosition):
             self.positions[command.name] = KnownPose(np.array(command.pose, dtype=float), command.flag1)
         elif isinstance(command, SetJoints):

@@ -30,7 +30,7 @@ from armhand.kinematics import RV2A, plan_arc, plan_mov, plan_mvs, track_joints,
 from armhand.kinematics.motion import path_points, path_times
 from armhand.runtime import Refused
 
-__all__ = ["INLINE_GRID_POINTS", "MAX_GRID_POINTS", "MotionCheck", "MotionPlan"]
+__all__ = ["INLINE_GRID_POINTS", "MAX_GRID_POINTS", "EnvelopeRefused", "MotionCheck", "MotionPlan"]
 
 # Paths are followed on the controller's grid (kinematics' path_times; the wrist-flip rule
 # is kinematics' too, which the simulator uses as well), capped so a long path stays cheap.
@@ -38,6 +38,12 @@ MAX_GRID_POINTS = 5000
 # Paths up to this many grid points (about a second of motion) cost the event loop under
 # 2 ms to follow here; longer ones go to a worker thread.
 INLINE_GRID_POINTS = 250
+
+
+class EnvelopeRefused(Refused):
+    """The path meets the cell's envelope with the hand as it is known now: a move queued
+    behind a running one is checked again when its turn comes, when the hand may be
+    elsewhere (a sequence's hand move running meanwhile)."""
 
 
 @dataclass(frozen=True)
@@ -89,7 +95,10 @@ class MotionCheck:
 
     def check_envelope(self, q_path: np.ndarray, op: str) -> None:
         if self.envelope is not None:
-            self.envelope.path(q_path, op)
+            try:
+                self.envelope.path(q_path, op)
+            except Refused as refused:
+                raise EnvelopeRefused(refused.code, refused.message) from None
 
     # -- moves ------------------------------------------------------------------------------
 

@@ -113,9 +113,10 @@ class CR1Simulator(FaultSwitches):
 
     async def start(self) -> str:
         """Create the pty (and the link); returns the pty path."""
-        # Load (or compile) the kinematics kernels now: the first FK/IK otherwise stalls
-        # the event loop for ~0.6 s, and everything sharing the loop with it.
-        warmup()
+        # Load (or compile) the motion model's kernels before the pty exists, off the loop: in
+        # the background, the first move stalled the simulator's loop for seconds on numba's
+        # compiler lock, and its answers came later than a real controller's.
+        await asyncio.to_thread(warmup, envelope=False, batch=False)
         if self._loop is None:
             self._loop = asyncio.get_running_loop()
             self._clock_origin = self._loop.time()

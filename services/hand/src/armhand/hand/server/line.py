@@ -7,15 +7,29 @@ every write that changes the servos ends with one, and an unanswered `Q` is a ti
 Timeouts follow from the line: the bytes' wire time at the baud (three times over, the
 pty and the USB adapter add their own latency) plus a margin for the board.
 
+A poll is one exchange: one QP line for every servo and a `Q`, written together (17
+answer bytes). The line is full duplex and the board reads while it answers, taking lines back
+to back and answering them in order: so once the exchange holding the line has written
+its lines and only waits for its answer, a move or a STOP is written right behind them
+at once, and its writer reads its own answer next (the arbiter's `next` lane), after that
+answer. One move at a time is written behind the holder's (more in a burst queue in the
+arbiter as usual, where a STOP drops them); a STOP is written behind whatever is written.
+
 A STOP goes before any queued poll or move, and drops a move that waited for the line or
 held it for a synchronised start (`busy`, nothing sent): the line's STOP lane (see
-runtime.line_arbiter). The board takes lines back to back and answers them in order, so a
-STOP need not wait for the answer of the exchange on the wire: once that exchange has
-written its line, the STOP is written right behind it, and reads its own `Q` answer when
-that exchange has read its answer."""
+runtime.line_arbiter). A move already written behind the holder is on the wire: a STOP
+goes after it, and stops it.
+
+A move with `start_at` reserves its moment in `starts` (see start_window), so that no
+poll is on the line then; it takes the line TAKE_AHEAD_S before its line must be written
+and holds it until then, or, if a poll that began before the reservation still waits for
+its answer, is written right behind that poll's lines at its moment."""
 
 from __future__ import annotations
 
+import asyncio
+import math
+import time
 from collections.abc import Awaitable, Callable
 
 from armhand.hand.protocol import (
@@ -28,6 +42,7 @@ from armhand.hand.protocol import (
     StopServo,
     encode,
 )
+from armhand.hand.server.start_window import StartWindow
 from armhand.runtime import Refused
 from armhand.runtime.device_link import ChangeHandler, DeviceLink, Handshake, NotConnected, StoppedFirst
 from armhand.runtime.line_health import FaultHandler
@@ -35,13 +50,18 @@ from armhand.runtime.logs import EventLog
 from armhand.runtime.serial_link import LineFraming, SerialLink, SerialTimeout
 from armhand.runtime.sync_start import check_start_at, hold_until_send
 
-__all__ = ["HandLine"]
+__all__ = ["TAKE_AHEAD_S", "HandLine"]
 
-_ANSWER_MARGIN_S = 0.2
+# A poll's 17-byte answer from a board 100 times slower than its line (the "slow" fault)
+# takes 0.15 s: that must read as slow, not as missing, even with a loaded machine's stalls.
+_ANSWER_MARGIN_S = 0.3
 _VERSION_MARGIN_S = 0.3
 _LONGEST_VERSION_BYTES = 40
-# The longest answer an exchange ahead of a STOP can still be sending (Q + 16 QP bytes).
+# The longest answer an exchange ahead of a line written behind can still owe (Q + 16 QP bytes).
 _LONGEST_POLL_ANSWER = 17
+# A synchronised move asks for the line this long before its line must be written: the
+# line is free then (polls keep off), this covers the loop's timer lateness under load.
+TAKE_AHEAD_S = 0.003
 
 
 class HandLine:
@@ -54,8 +74,17 @@ class HandLine:
         self.answer_margin_s = answer_margin_s
         self.link = DeviceLink(port, framing, handshake=handshake, on_change=on_change, log=log, on_fault=on_fault,
                                answer_errors=(RemoteProtocolError,))
-        # An exchange has written its line and waits for its answer: a STOP may go right behind it.
-        self._answer_pending = False
+        self.starts = StartWindow()
+        # The exchange holding the line has written its lines and waits for its answer.
+        self._reading = False
+        # Lines written behind the holder's whose writers have not had the line yet (they
+        # read their answers next, in the order written).
+        self._behind = 0
+        # Loop time of the latest move or STOP handed to the port: a poll asked before it
+        # says nothing of it.
+        self.command_written_at = -math.inf
+        self._queries: dict[tuple[int, ...], bytes] = {}
+        self._abandoned = 0  # reads given up (cancelled, e.g. at shutdown) so far
 
     @property
     def connected(self) -> bool:
@@ -73,6 +102,11 @@ class HandLine:
     def _answer_timeout(self, sent: int, expected: int) -> float:
         return self.answer_margin_s + 3 * self.framing.wire_time_s(sent + expected)
 
+    def poll_exchange_s(self, channels: tuple[int, ...]) -> float:
+        """The wire time of one poll: its request, then the answer to its last line (Q); the
+        QP answer goes out while the Q line arrives."""
+        return self.framing.wire_time_s(len(self._query_bytes(channels)) + len(channels) + 1 - len(b"Q\r"))
+
     # -- on a line already held (the handshake) --------------------------------------------
 
     async def version(self, link: SerialLink) -> str:
@@ -82,35 +116,53 @@ class HandLine:
         reply = await link.read_until(b"\r", timeout=timeout)
         return reply.decode("ascii", "replace").strip()
 
-    async def query(self, link: SerialLink, channels: tuple[int, ...],
-                    with_moving: bool = True) -> tuple[bool | None, dict[int, int]]:
-        """`Q` (if `with_moving`) and `QP` for `channels`: (moving or None, channel -> pulse)."""
-        parser = ReplyParser()
-        request = (parser.send(QueryMoving()) if with_moving else b"") + parser.send(QueryPulses(channels))
+    def _query_bytes(self, channels: tuple[int, ...]) -> bytes:
+        request = self._queries.get(channels)
+        if request is None:  # the same few channel sets every time: encoded once
+            request = self._queries[channels] = encode(QueryPulses(channels)) + encode(QueryMoving())
+        return request
+
+    async def query(self, link: SerialLink, channels: tuple[int, ...]) -> tuple[bool, dict[int, int]]:
+        """One `QP` line for `channels` and a `Q`, written together: (moving, channel -> pulse).
+        Q goes second so that its answer byte comes right behind the QP bytes: the whole
+        answer arrives together (one wake-up), not a lone byte first."""
+        request = self._query_bytes(channels)
         link.discard_input()  # late bytes of an exchange that timed out are not this reply
         link.write(request)
-        expected = len(channels) + (1 if with_moving else 0)
-        answer = await self._read_answer(link, expected, self._answer_timeout(len(request), expected))
-        replies = parser.feed(answer)
-        moving = replies[0].moving if with_moving else None
-        return moving, dict(replies[-1].pulses)
+        n = len(channels)
+        answer = await self._read_answer(link, n + 1, self._answer_timeout(len(request), n + 1))
+        # Read here rather than through a ReplyParser: this runs 100 times a second at rest.
+        if answer[n] not in b".+":
+            raise RemoteProtocolError(f"Q answered {answer[n:]!r}, expected b'.' or b'+'")
+        return answer[n] == ord("+"), {channel: value * 10 for channel, value in zip(channels, answer, strict=False)}
 
     async def _read_answer(self, link: SerialLink, n: int, timeout: float) -> bytes:
-        self._answer_pending = True
+        self._reading = True
         try:
             return await link.read_exactly(n, timeout=timeout)
+        except asyncio.CancelledError:
+            self._abandoned += 1  # its answer stays in the input, ahead of any line written behind
+            raise
         finally:
-            self._answer_pending = False
+            self._reading = False
 
     # -- exchanges of their own ---------------------------------------------------------------
 
-    async def poll(self, channels: tuple[int, ...], with_moving: bool) -> tuple[bool | None, dict[int, int]]:
-        """One short state exchange; commands waiting for the line go first."""
+    async def poll(self, channels: tuple[int, ...]) -> tuple[bool, dict[int, int]]:
+        """One state exchange (QP for `channels`, then `Q`); commands waiting for the line go first."""
 
-        async def talk(link: SerialLink) -> tuple[bool | None, dict[int, int]]:
-            return await self.query(link, channels, with_moving)
+        async def talk(link: SerialLink) -> tuple[bool, dict[int, int]]:
+            return await self.query(link, channels)
 
         return await self.link.exchange(talk, poll=True)
+
+    def _may_write_behind(self, *, stop: bool) -> bool:
+        """A move goes right behind an exchange that only waits for its answer, if nothing
+        else is behind it yet (moves in a burst queue, so that a STOP can still drop them);
+        a STOP goes behind whatever is written."""
+        if not self.link.connected:
+            return False
+        return self._reading or self._behind > 0 if stop else self._reading and self._behind == 0
 
     async def send_move(self, move: GroupMove, start_at: float | None = None) -> bool:
         """Write `move` (at `start_at`, holding the line until then) with its `Q`; whether the
@@ -118,13 +170,42 @@ class HandLine:
         not take it, `busy` if a STOP asked for the line after this call and before the move
         went out."""
         check_start_at(start_at)
-        since = self.link.arbiter.stops  # the move is asked for now: a later STOP drops it
+        arbiter = self.link.arbiter
+        since = arbiter.stops  # the move is asked for now: a later STOP drops it
+        parser = ReplyParser()
         move_line = encode(move)
+        line = move_line + parser.send(QueryMoving())
+        if start_at is not None:
+            # The board starts the move when its CR arrives: that is what start_at times.
+            return await self._send_at(line, parser, start_at, since, self.framing.wire_time_s(len(move_line)))
+        if self._may_write_behind(stop=False) and not arbiter.commands_waiting and not arbiter.stop_pending:
+            return await self._written_behind(line, parser, "move", stop=False)
+        return await self._acknowledged(line, parser, "move", since=since)
+
+    async def _send_at(self, line: bytes, parser: ReplyParser, start_at: float, since: int, wire_s: float) -> bool:
+        """Keep polls off the line around the start; take the line just before the move's
+        line (`wire_s` on the wire) must be written, hold it until then (a STOP meanwhile
+        drops the move)."""
+        loop = asyncio.get_running_loop()
+        take_at = loop.time() + (start_at - time.time()) - wire_s - TAKE_AHEAD_S
+        arbiter = self.link.arbiter
 
         async def before_write() -> None:
-            await hold_until_send(self.link.arbiter, start_at, self.framing.wire_time_s(len(move_line)), since)
+            await hold_until_send(arbiter, start_at, wire_s, since)
 
-        return await self._write_acknowledged(move_line, "move", before_write, since=since)
+        with self.starts.reserve(take_at):
+            try:
+                await arbiter.wait_unless_stopped(take_at - loop.time(), since)
+                if self._may_write_behind(stop=False):
+                    # A poll that began before this start was reserved still owes its answer:
+                    # go right behind its lines at the moment rather than after that answer.
+                    await arbiter.wait_unless_stopped(take_at + TAKE_AHEAD_S - loop.time(), since)
+                    if self._may_write_behind(stop=False) and not arbiter.commands_waiting:
+                        return await self._written_behind(line, parser, "move", stop=False)
+            except StoppedFirst:
+                raise Refused("busy", "a stop came first: the move was dropped before it went out; nothing was "
+                                      "sent (send it again to move)") from None
+            return await self._acknowledged(line, parser, "move", before_write, since=since)
 
     async def send_stop(self, channels: tuple[int, ...]) -> bool:
         """`STOP` every channel with a `Q` behind, in the STOP lane (written right behind the
@@ -132,45 +213,63 @@ class HandLine:
         moves (it should not)."""
         parser = ReplyParser()
         line = b"".join(encode(StopServo(channel)) for channel in channels) + parser.send(QueryMoving())
-        # Another STOP already waiting reads the next answer it finds: then this one queues.
-        behind = self._answer_pending and self.link.connected and not self.link.arbiter.waiting("stop")
-        if behind:
-            try:
-                self.link.write_now(line)
-            except NotConnected as error:
-                raise Refused("not_ready", f"the SSC-32 is not connected ({error}); nothing was sent") from None
+        if self._may_write_behind(stop=True):
+            return await self._written_behind(line, parser, "stop", stop=True)
+        return await self._acknowledged(line, parser, "stop", stop=True)
 
-        async def acknowledged(link: SerialLink) -> bool:
-            if not behind:
-                link.discard_input()  # late bytes of an exchange that timed out are not this reply
-                link.write(line)
-            # Counted from the line's own write: the answer ahead of it is on the wire already.
+    async def _written_behind(self, line: bytes, parser: ReplyParser, what: str, *, stop: bool) -> bool:
+        """Write `line` now, behind the holder's, and read its `Q` answer right after the
+        holder's answer."""
+        try:
+            self.link.write_now(line)
+        except NotConnected as error:
+            raise Refused("not_ready", f"the SSC-32 is not connected ({error}); nothing was sent") from None
+        self._behind += 1
+        self.command_written_at = asyncio.get_running_loop().time()
+        ahead = (self.link.failures, self._abandoned)
+        taken = False
+
+        async def read(link: SerialLink) -> bool:
+            nonlocal taken
+            taken = True
+            self._behind -= 1  # this writer holds the line now
+            if (self.link.failures, self._abandoned) != ahead:  # ours is lost in what came ahead
+                failed = self.link.failures != ahead[0]
+                garbled = failed and self.link.last_failure == "garbled"
+                ahead_was = "garbage" if garbled else "missing" if failed else "not read (given up)"
+                raise Refused("device_error" if garbled else "timeout",
+                              f"the SSC-32's answer ahead of the {what}'s was {ahead_was}; "
+                              f"the {what} was written, whether the board took it is unknown")
+            # Counted from here: the answers ahead of it are on the wire already.
             answer = await self._read_answer(link, 1, self._answer_timeout(len(line), 1 + _LONGEST_POLL_ANSWER))
             return parser.feed(answer)[0].moving
 
-        return await self._exchange(acknowledged, "stop", stop=True, written=behind)
+        try:
+            return await self._exchange(read, what, stop=stop, next_in_line=True, written=True)
+        finally:
+            if not taken:  # never got the line (the link went down first)
+                self._behind -= 1
 
-    async def _write_acknowledged(self, data: bytes, what: str,
-                                  before_write: Callable[[], Awaitable[None]] | None = None, *,
-                                  since: int | None = None) -> bool:
-        parser = ReplyParser()
-        line = data + parser.send(QueryMoving())
-
+    async def _acknowledged(self, line: bytes, parser: ReplyParser, what: str,
+                            before_write: Callable[[], Awaitable[None]] | None = None, *,
+                            since: int | None = None, stop: bool = False) -> bool:
         async def write(link: SerialLink) -> bool:
             if before_write is not None:
                 await before_write()  # holding the line
             link.discard_input()  # late bytes of an exchange that timed out are not this reply
             link.write(line)
+            self.command_written_at = asyncio.get_running_loop().time()
             answer = await self._read_answer(link, 1, self._answer_timeout(len(line), 1))
             return parser.feed(answer)[0].moving
 
-        return await self._exchange(write, what, since=since)
+        return await self._exchange(write, what, since=since, stop=stop)
 
     async def _exchange(self, talk: Callable[[SerialLink], Awaitable[bool]], what: str, *,
-                        since: int | None = None, stop: bool = False, written: bool = False) -> bool:
+                        since: int | None = None, stop: bool = False, next_in_line: bool = False,
+                        written: bool = False) -> bool:
         """`talk` through the link, its failures as refusals that say whether anything was sent."""
         try:
-            return await self.link.exchange(talk, since=since, stop=stop)
+            return await self.link.exchange(talk, since=since, stop=stop, next_in_line=next_in_line)
         except StoppedFirst:
             raise Refused("busy", f"a stop came first: the {what} was dropped before it went out; nothing was sent "
                                   "(send it again to move)") from None

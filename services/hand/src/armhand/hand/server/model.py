@@ -48,6 +48,8 @@ class HandModel:
         self._settling: dict[int, int] = {}
         self.idle = asyncio.Event()
         self.idle.set()
+        self._state_key: tuple[object, ...] | None = None
+        self._state: msg.HandState | None = None
 
     # -- what the controller said ---------------------------------------------------------
 
@@ -62,9 +64,11 @@ class HandModel:
         self._settling.clear()
         self._set_moving(moving, None)
 
-    def polled(self, asked_at: float, moving: bool, pulses: dict[int, int]) -> None:
+    def polled(self, asked_at: float, moving: bool, pulses: dict[int, int], *, superseded: bool = False) -> None:
+        """A poll's reading; `superseded`: a move or STOP went out after it was asked (its
+        acknowledgement may not be in the model yet), so its Q says nothing of that."""
         self.pulses = pulses
-        fresh = asked_at > self.last_move_sent
+        fresh = asked_at > self.last_move_sent and not superseded
         for channel, pulse in pulses.items():
             if pulse > 0:
                 self.unpositioned.discard(channel)
@@ -161,6 +165,16 @@ class HandModel:
         return angles
 
     def to_state(self, *, connected: bool, fault: str | None) -> msg.HandState:
+        """The state as published; at rest the same reading comes 100 times a second, so
+        the last state is reused while nothing it shows has changed (the publisher stamps
+        it afresh each time)."""
+        key = (connected, self.moving, fault, tuple(self.pulses.items()), tuple(self.targets.items()),
+               tuple(self.unpositioned))
+        if key != self._state_key or self._state is None:
+            self._state_key, self._state = key, self._build_state(connected, fault)
+        return self._state
+
+    def _build_state(self, connected: bool, fault: str | None) -> msg.HandState:
         unpositioned = sorted(self.unpositioned)
         return msg.HandState(
             connected=connected,

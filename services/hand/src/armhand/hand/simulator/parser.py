@@ -13,6 +13,7 @@ model's job (`model`), since it is behaviour, not syntax.
 
 from __future__ import annotations
 
+import functools
 import re
 from dataclasses import dataclass
 
@@ -117,6 +118,7 @@ def _parse_group_move(text: str) -> SimGroupMove | None:
     return SimGroupMove(tuple(servos), time_ms)
 
 
+@functools.lru_cache(maxsize=256)  # a poll sends the same lines 100 times a second
 def parse_line(raw: bytes) -> SimCommand | None:
     """The command in one line (CR already removed), or None if the firmware would ignore it."""
     try:
@@ -156,17 +158,31 @@ class Ssc32LineReader:
 
     def feed(self, data: bytes) -> list[SimLine]:
         lines = []
-        for byte in data:
-            if byte == 0x0D:
-                raw = bytes(self._partial)
-                lines.append(SimLine(raw, None if self._overflowed else parse_line(raw)))
+        # Whole stretches at a time (a poll is ~60 bytes 100 times a second), not byte by byte.
+        while data:
+            escape = data.rfind(ESCAPE, 0, _end_of_line(data))
+            if escape >= 0:  # the firmware discards the partial command on ESC
                 self._partial.clear()
                 self._overflowed = False
-            elif byte == ESCAPE:
-                self._partial.clear()
-                self._overflowed = False
-            elif len(self._partial) >= MAX_LINE_BYTES:
+                data = data[escape + 1 :]
+                continue
+            end = data.find(b"\r")
+            chunk = data if end < 0 else data[:end]
+            room = MAX_LINE_BYTES - len(self._partial)
+            if len(chunk) > room:
                 self._overflowed = True  # drop the whole line when its CR comes
             else:
-                self._partial.append(byte)
+                self._partial += chunk
+            if end < 0:
+                break
+            raw = bytes(self._partial)
+            lines.append(SimLine(raw, None if self._overflowed else parse_line(raw)))
+            self._partial.clear()
+            self._overflowed = False
+            data = data[end + 1 :]
         return lines
+
+
+def _end_of_line(data: bytes) -> int:
+    end = data.find(b"\r")
+    return len(data) if end < 0 else end

@@ -1,7 +1,9 @@
 """SSC-32 simulator on a pseudo-terminal: the hand server's stand-in for the real board.
 
-The pty and the baud-rate pacing come from `armhand.runtime.pty_link`; the command
-syntax from `parser` (its own, not the driver's); the servo behaviour from
+The pty and the pacing of the answers come from `armhand.runtime.pty_link`; when each
+received line arrives from `incoming_wire` (one moment per line at the baud: the board
+reads and executes lines while it is still sending the answer to an earlier one); the
+command syntax from `parser` (its own, not the driver's); the servo behaviour from
 `model`. This module only wires them to the event loop's clock.
 
 In-process use (tests, demos)::
@@ -23,6 +25,7 @@ from collections import deque
 from collections.abc import Mapping
 
 from armhand.hand.calibration_file import default_calibration
+from armhand.hand.simulator.incoming_wire import IncomingWire, LineStart
 from armhand.hand.simulator.model import DEFAULT_VERSION, Ssc32Model
 from armhand.hand.simulator.parser import SimLine, Ssc32LineReader
 from armhand.runtime.line_faults import FaultSwitches
@@ -33,6 +36,7 @@ __all__ = ["SSC32_BAUD_RATES", "Ssc32Simulator"]
 
 SSC32_BAUD_RATES = (2400, 9600, 38400, 115200)  # the board's jumper settings
 _HISTORY = 1000  # lines kept for inspection; bounded so a long run does not grow forever
+_BAUD_CHECK_S = 1.0  # how often the driver's baud setting is looked at (a syscall)
 
 _log = logging.getLogger(__name__)
 
@@ -59,11 +63,23 @@ class Ssc32Simulator(FaultSwitches):
         self.model = Ssc32Model(own_speed_us_per_s, initial_pulses=initial_pulses, version=version)
         self.framing = LineFraming(baud)  # 8N1
         self._reader = Ssc32LineReader()
-        self._link = PtyLink(self.framing, self._on_data, link_path=link_path, pace_input=pace_input)
+        # The pty delivers raw; the line's timing is this simulator's own (one moment a line).
+        self._pace_input = pace_input
+        self._wire = IncomingWire(self.framing.char_time_s)
+        self._link = PtyLink(self.framing, self._from_pty, link_path=link_path, pace_input=False)
         self._loop: asyncio.AbstractEventLoop | None = None
         self.received_lines: deque[SimLine] = deque(maxlen=_HISTORY)
+        # Where each line began on the (simulated) wire, in order: benchmarks time the first
+        # byte of a command on the line from it.
+        self.line_starts: deque[LineStart] = deque(maxlen=_HISTORY)
         self.bytes_received = 0
         self._warned_baud: int | None = None
+        self._baud_checked_at = -_BAUD_CHECK_S
+        # Pieces of lines on their way over the (simulated) wire: (when arrived, bytes).
+        self._incoming: deque[tuple[float, bytes]] = deque()
+        self._incoming_timer: asyncio.TimerHandle | None = None
+        self._arrival: float | None = None  # when the bytes being handed over arrived
+        self._answers: list[bytes] | None = None  # answers of the pieces being handed over
 
     # -- lifecycle ------------------------------------------------------------------------
 
@@ -72,6 +88,7 @@ class Ssc32Simulator(FaultSwitches):
         self._loop = asyncio.get_running_loop()
         if not self._link.is_open:
             self._reader = Ssc32LineReader()  # a half line from before an unplug is gone
+            self._wire = IncomingWire(self.framing.char_time_s)
         path = await self._link.open()
         _log.info("ssc32 simulator on %s (%s)%s", path, self.framing,
                   f", link {self.link_path}" if self.link_path else "")
@@ -81,6 +98,11 @@ class Ssc32Simulator(FaultSwitches):
         """Close the pty: a driver that has it open sees the device vanish (like unplugging
         the USB cable). Servo state is kept, as a powered board keeps it; `start()` again
         makes a new pty (and re-points the link)."""
+        # Lines still on their way are lost with the cable.
+        self._incoming.clear()
+        if self._incoming_timer is not None:
+            self._incoming_timer.cancel()
+            self._incoming_timer = None
         await self._link.close()
 
     async def run(self) -> None:
@@ -150,10 +172,54 @@ class Ssc32Simulator(FaultSwitches):
 
     # -- data path ------------------------------------------------------------------------
 
-    def _on_data(self, data: bytes) -> None:
-        self.bytes_received += len(data)
-        self._check_peer_baud()
+    def _from_pty(self, data: bytes) -> None:
         now = self._now()
+        if now - self._baud_checked_at >= _BAUD_CHECK_S:
+            self._baud_checked_at = now
+            self._check_peer_baud()
+        if not self._pace_input or self._loop is None:
+            self.line_starts.append(LineStart(now, data[0]))
+            self._on_data(data)
+            return
+        pieces, starts = self._wire.arrive(data, now)
+        self.line_starts.extend(starts)
+        self._incoming.extend(pieces)
+        self._schedule_incoming()
+
+    def _schedule_incoming(self) -> None:
+        if self._incoming_timer is None and self._incoming and self._loop is not None:
+            self._incoming_timer = self._loop.call_at(self._incoming[0][0], self._deliver_due)
+
+    def _deliver_due(self) -> None:
+        """Every piece that has arrived by now, in order, in one go: the answers of lines
+        that arrived together (a QP line and the Q behind it) leave as one write."""
+        self._incoming_timer = None
+        now = self._now()
+        answers: list[bytes] = []
+        self._answers = answers
+        try:
+            while self._incoming and self._incoming[0][0] <= now:
+                due, piece = self._incoming.popleft()
+                # The board acts when the line's CR arrived, not when this loop got round to it.
+                self._arrival = due
+                self._on_data(piece)
+        finally:
+            self._arrival = None
+            self._answers = None
+        if answers:
+            self._link.write(b"".join(answers))
+        self._schedule_incoming()
+
+    def _answer(self, reply: bytes) -> None:
+        if self._answers is not None:
+            self._answers.append(reply)
+        else:
+            self._link.write(reply)
+
+    def _on_data(self, data: bytes) -> None:
+        """Bytes that have arrived over the line (whole lines, or the start of one)."""
+        self.bytes_received += len(data)
+        now = self._arrival if self._arrival is not None else self._now()
         for line in self._reader.feed(data):
             self.received_lines.append(line)
             if line.command is None:
@@ -162,7 +228,7 @@ class Ssc32Simulator(FaultSwitches):
             reply = self.model.execute(line.command, now)
             _log.debug("%r -> %r", line.raw, reply)
             if reply:
-                self._link.write(reply)
+                self._answer(reply)
 
     def _check_peer_baud(self) -> None:
         # A pty carries bytes whatever the baud; a real board would read garbage. Say so.

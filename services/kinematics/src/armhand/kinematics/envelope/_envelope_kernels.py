@@ -17,10 +17,8 @@ import math
 import numpy as np
 from numba import njit
 
-KIND_HALF_SPACE = 0
-KIND_BOX = 1
-KIND_CYLINDER = 2
-KIND_WORKSPACE = 3
+from .volume_kinds import KIND_BOX, KIND_HALF_SPACE, KIND_WORKSPACE
+
 # A capsule near a box or cylinder is sampled at most this finely along its axis.
 MAX_SAMPLES = 128
 ARM_SEGMENTS = 5

@@ -11,7 +11,7 @@ from os import PathLike
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from . import _envelope_kernels as _kernels
+from .._kernels import kernels
 from .bodies import ARM_LINKS, BodyModel
 from .sampling import lever_arms, sample_joint_path
 from .volumes import Volume, Workspace
@@ -19,6 +19,13 @@ from .volumes import Volume, Workspace
 FloatArray = NDArray[np.float64]
 
 __all__ = ["COARSE_STEP_MM", "FINE_STEP_MM", "Envelope", "HandSegments", "Violation", "segment_clearance"]
+
+
+
+def _compiled():
+    """The check's kernel module (loaded on the first check: see armhand.kinematics._kernels)."""
+    return kernels("envelope._envelope_kernels")
+
 
 # Path sampling for check_path: how far a body may move between two samples (mm).
 COARSE_STEP_MM = 60.0
@@ -120,13 +127,13 @@ class Envelope:
         kinds, params = self._packed
         found = np.zeros(3)
         bodies = self.bodies
-        first = _kernels.first_violation(q, bodies.dh_rows, W0, bodies.flange_palm, bodies.flange, hand.a, hand.b,
+        first = _compiled().first_violation(q, bodies.dh_rows, W0, bodies.flange_palm, bodies.flange, hand.a, hand.b,
                                          hand.radius, reach, kinds, params, found)
         if first < 0:
             return None
         column, volume = int(found[0]), self.volumes[int(found[1])]
         ends_a, ends_b = np.empty((len(hand.radius), 3)), np.empty((len(hand.radius), 3))
-        _kernels.segment_ends(q[first], bodies.dh_rows, W0, bodies.flange_palm, bodies.flange, hand.a, hand.b,
+        _compiled().segment_ends(q[first], bodies.dh_rows, W0, bodies.flange_palm, bodies.flange, hand.a, hand.b,
                               ends_a, ends_b)
         a, b = ends_a[column], ends_b[column]
         point = a if volume.clearance(a) <= volume.clearance(b) else b
@@ -143,7 +150,7 @@ class Envelope:
         self.check(q, hand)
         ends = np.empty((len(hand.radius), 3))
         bodies = self.bodies
-        _kernels.segment_ends(q[0], bodies.dh_rows, np.eye(4), bodies.flange_palm, bodies.flange, hand.a, hand.b,
+        _compiled().segment_ends(q[0], bodies.dh_rows, np.eye(4), bodies.flange_palm, bodies.flange, hand.a, hand.b,
                               ends, ends.copy())
 
     def check_path(self, q_points: ArrayLike, postures: ArrayLike | HandSegments,
@@ -183,5 +190,5 @@ def segment_clearance(volume: Volume, a: ArrayLike, b: ArrayLike, radius: ArrayL
     r = np.ascontiguousarray(np.broadcast_to(radius, shape).reshape(-1), dtype=np.float64)
     reach_flat = np.ascontiguousarray(np.broadcast_to(reach, shape).reshape(-1), dtype=np.float64)
     out = np.empty(flat_a.shape[0])
-    _kernels.segment_clearances(volume.kind, np.ascontiguousarray(volume.params), flat_a, flat_b, r, reach_flat, out)
+    _compiled().segment_clearances(volume.kind, np.ascontiguousarray(volume.params), flat_a, flat_b, r, reach_flat, out)
     return out.reshape(shape)

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from ._envelope_kernels import KIND_BOX, KIND_CYLINDER, KIND_HALF_SPACE, KIND_WORKSPACE
+from .volume_kinds import KIND_BOX, KIND_CYLINDER, KIND_HALF_SPACE, KIND_WORKSPACE
 
 FloatArray = NDArray[np.float64]
 

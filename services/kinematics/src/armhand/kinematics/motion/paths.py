@@ -12,8 +12,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from .._kernels import kernels
 from ..rotations import matrix_to_quaternion, quaternion_angle, quaternion_to_matrix, slerp
-from ._motion_kernels import line_poses
 
 FloatArray = NDArray[np.float64]
 
@@ -80,8 +80,9 @@ class LinePath:
         s = np.asarray(s, dtype=np.float64)
         out = np.empty(s.shape + (4, 4))
         keys = self.orientation.quaternions
-        line_poses(self.start[:3, 3].copy(), self.end[:3, 3].copy(), keys[0], keys[-1],
-                   np.ascontiguousarray(s).reshape(-1), out.reshape(-1, 4, 4))
+        kernels("motion._motion_kernels").line_poses(
+            self.start[:3, 3].copy(), self.end[:3, 3].copy(), keys[0], keys[-1], np.ascontiguousarray(s).reshape(-1),
+            out.reshape(-1, 4, 4))
         return out
 
 

@@ -8,7 +8,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ._motion_kernels import trapezoid_positions
+from .._kernels import kernels
 
 
 @dataclass(frozen=True)
@@ -60,8 +60,9 @@ class TrapezoidProfile:
         """Distance travelled at time(s) t (s from the start), clamped to [0, distance]."""
         t_arr = np.asarray(t, dtype=np.float64)
         out = np.empty(t_arr.shape)
-        trapezoid_positions(np.ascontiguousarray(t_arr).reshape(-1), out.reshape(-1), self.distance,
-                            self.peak_speed, self.ramp_up, self.cruise, self.ramp_down, self.duration)
+        kernels("motion._motion_kernels").trapezoid_positions(
+            np.ascontiguousarray(t_arr).reshape(-1), out.reshape(-1), self.distance, self.peak_speed, self.ramp_up,
+            self.cruise, self.ramp_down, self.duration)
         return float(out) if out.ndim == 0 else out
 
     def velocity(self, t: ArrayLike) -> NDArray[np.float64] | float:

@@ -8,8 +8,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from .._kernels import kernels
 from ..arm import default_rv2a
-from ._motion_kernels import keep_posture
 
 FloatArray = NDArray[np.float64]
 
@@ -72,8 +72,9 @@ def track_joints(motion, t: ArrayLike, q_start: ArrayLike, robot=None, tool=None
     solutions = robot.ik(poses, tool=tool, base=base)
     lower, upper = robot.lower, robot.upper
     q = np.empty((len(t), 6))
-    first, jump = keep_posture(np.ascontiguousarray(solutions), flag, np.ascontiguousarray(q_start),
-                               (upper - lower) > 360.0, lower, upper, MAX_JUMP_DEG, q)
+    first, jump = kernels("motion._motion_kernels").keep_posture(
+        np.ascontiguousarray(solutions), flag, np.ascontiguousarray(q_start), (upper - lower) > 360.0, lower, upper,
+        MAX_JUMP_DEG, q)
     valid = np.ones(len(t), dtype=bool)
     valid[first:] = False
     n = len(t)
