@@ -33,9 +33,21 @@ def pytest_configure(config):
     run: named here, in the controlling process, so every xdist worker (started after this)
     shares it."""
     config.addinivalue_line("markers", f"{LONG_MARKER}: takes tens of seconds alone; started early in a run")
+    if not hasattr(config, "workerinput"):
+        _compile_kernels_once()
     if not hasattr(config, "workerinput") and ROLE_VENVS_ENV not in os.environ:
         os.environ[ROLE_VENVS_ENV] = os.path.join(tempfile.gettempdir(), f"armhand-roles-{uuid.uuid4().hex[:12]}")
         config._armhand_role_venvs = os.environ[ROLE_VENVS_ENV]
+
+
+def _compile_kernels_once() -> None:
+    """Every kinematics kernel into numba's cache, in the controlling process before the
+    workers start. On a fresh clone the first processes of the run otherwise compile them
+    (about 29 CPU s) while the other worker's tests time real device behaviour next to them;
+    with a warm cache this only loads them (about 1.5 s)."""
+    from armhand.kinematics import warmup
+
+    warmup()
 
 
 def pytest_unconfigure(config):

@@ -18,12 +18,17 @@ def test_a_loaded_machine_on_a_fast_line_is_not_a_slow_line():
     for _ in range(3 * SLOW_WINDOW):
         health.answered(0.021, 41)
     assert health.kind is None and changes == []
+    # A hand poll (81 characters, 7 ms of wire) taking 51 ms a round trip while kernels
+    # compiled on the same cores: still the machine, not the line.
+    for _ in range(SLOW_WINDOW):
+        health.answered(0.051, 81)
+    assert health.kind is None and changes == []
 
 
 def test_a_fast_line_answering_100_times_slower_is_slow():
     health, changes = _health(115200, "8N1")
     for _ in range(SLOW_WINDOW):
-        health.answered(0.080, 9)  # 9 characters at a hundredth of the baud
+        health.answered(0.703, 81)  # a whole poll (81 characters) at a hundredth of the baud
     assert health.kind == "slow" and changes == ["slow"] and "answers slowly" in health.fault
 
 

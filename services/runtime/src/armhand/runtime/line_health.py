@@ -27,8 +27,11 @@ SLOW_SLACK_S = 0.01
 SLOW_WINDOW = 9
 # ... and never when they averaged under this: on a fast line (the hand's 115200 baud, a few
 # milliseconds of wire per exchange) a loaded 2-core machine alone makes every round trip
-# take ~20 ms, which 3x the wire time would call slow.
-SLOW_FLOOR_S = 0.05
+# take ~20 ms, which 3x the wire time would call slow; while kernels compiled next to it, a
+# hand poll (81 characters, 7 ms of wire) averaged 51 ms over a window and aborted the demo.
+# A line at a tenth of the CR1's baud (a DSTATE: 300 ms) or a hundredth of the SSC-32's (a
+# poll: 700 ms) is still well above it.
+SLOW_FLOOR_S = 0.15
 
 FaultHandler = Callable[[str | None, str | None], None]  # (kind or None, message or None)
 
