@@ -122,6 +122,9 @@ def _summary(
 ) -> str:
     lines = [
         f"sequence {final['sequence']!r}: {final['state']}, {final['steps']} steps in {final.get('elapsed_s', 0):.1f} s"
+        # The devices' own predictions once they took each step (the plan's start figure
+        # counts the untimed `home` as 0 s: only the hand knows how far its servos travel).
+        + (f" ({final['predicted_s']:.1f} s predicted)" if final.get("predicted_s") else "")
         + (f" ({final['reason']})" if final.get("reason") else ""),
         "arm tool pose now: " + ", ".join(f"{v:.1f}" for v in pose),
         "hand: "
