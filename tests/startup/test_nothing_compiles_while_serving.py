@@ -10,7 +10,7 @@ import asyncio
 import pytest
 
 from armhand.client.cell import Cell
-from armhand.kinematics import default_rv2a, matrix_to_xyzabc, warmup_in_background
+from armhand.kinematics import default_rv2a, matrix_to_xyzabc
 from armhand.kinservice.serve_command import load_kernels
 from armhand.kinservice.service import KinematicsService
 from armhand.runtime import Node
@@ -65,9 +65,7 @@ async def test_the_kinematics_service_compiles_nothing_while_answering(zenoh_end
 
 async def test_an_arm_server_compiles_nothing_while_moving(tmp_path, zenoh_endpoint):
     async with arm_cell(tmp_path, zenoh_endpoint) as cell:
-        # The server's and the simulator's background warm-ups (their start-up) are done.
-        warmup_in_background(batch=False).join(60)
-        warmup_in_background(envelope=False).join(60)
+        # The server and the simulator loaded their kernels before they served.
         await cell.ready()
         arm = cell.arm
         T, _ = default_rv2a().fk(READY_Q)

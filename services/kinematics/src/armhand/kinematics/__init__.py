@@ -45,7 +45,7 @@ from .transforms import (
     wrap_degrees,
     xyzabc_to_matrix,
 )
-from .warm import warmup, warmup_in_background
+from .warm import warmup
 
 FL1_NAMES = ("LBF", "LBN", "LAF", "LAN", "RBF", "RBN", "RAF", "RAN")
 
@@ -76,7 +76,6 @@ __all__ = [
     "track_joints",
     "transform_error",
     "warmup",
-    "warmup_in_background",
     "wrap_degrees",
     "xyzabc_to_matrix",
 ]

@@ -21,7 +21,7 @@ from types import ModuleType
 
 _PACKAGE = __name__.rpartition(".")[0]
 _loaded: dict[str, ModuleType] = {}
-_warming: set[int] = set()  # the threads of background warm-ups running (warmup_in_background)
+_warming: set[int] = set()  # the threads loading kernels in the background (RV2A.fk)
 
 
 def kernels(name: str) -> ModuleType:

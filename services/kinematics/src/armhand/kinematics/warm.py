@@ -4,13 +4,11 @@ now or in a background thread (see armhand.kinematics._kernels for why they load
 from __future__ import annotations
 
 import logging
-import threading
 import time
 
 import numpy as np
 
 from ._compile_locks import first_alone
-from ._kernels import warming_here
 from .arm import RV2A, default_rv2a
 from .motion import plan_mov, plan_mvs, track_joints
 from .rotations import matrix_to_quaternion, quaternion_to_matrix, slerp
@@ -29,7 +27,7 @@ def warmup(*, fk: bool = True, ik: bool = True, motion: bool = True, envelope: b
     posture keeping of MVS/arc paths; ``envelope``: the safety envelope's check; ``batch``: the
     parallel kernels for batches of 256 and more (and numba's thread pool), the slow ones to
     compile, which only the kinematics service needs at start (elsewhere they load on the
-    first big batch). A process calls this (or ``warmup_in_background``) at start-up with the
+    first big batch). A process calls this at start-up, before it serves, with the
     parts it uses, so its first request is not the slow one.
     """
     started = time.process_time()
@@ -103,36 +101,5 @@ def _warm_motion(arm: RV2A, T, q) -> None:
     quaternion_to_matrix(slerp(keys[0], keys[1], np.linspace(0.0, 1.0, 3)))  # the arcs' orientation
 
 
-def _warmup_flagged(**parts: bool) -> None:
-    warming_here(True)
-    try:
-        warmup(**parts)
-    finally:
-        warming_here(False)
-
-
 _PARTS = {"fk": _warm_fk, "ik": _warm_ik, "motion": _warm_motion, "envelope": _warm_envelope,
           "batch": _warm_batch}
-_background_lock = threading.Lock()
-_background: dict[tuple[bool, ...], threading.Thread] = {}
-
-
-def warmup_in_background(*, fk: bool = True, ik: bool = True, motion: bool = True, envelope: bool = True,
-                         batch: bool = False) -> threading.Thread:
-    """``warmup`` of these parts in a daemon thread, started now (once per process and set of
-    parts: a second call returns the first call's thread).
-
-    For services that become alive first and load their kernels after. The event loop keeps
-    running meanwhile (slower: the thread holds the GIL while numba works). A request that
-    needs a kernel before the thread has loaded it waits for it rather than failing: imports
-    of one module wait for each other, and numba serialises loading one kernel."""
-    key = (fk, ik, motion, envelope, batch)
-    with _background_lock:
-        thread = _background.get(key)
-        if thread is None:
-            thread = threading.Thread(target=_warmup_flagged, name="kernel-warmup", daemon=True,
-                                      kwargs={"fk": fk, "ik": ik, "motion": motion, "envelope": envelope,
-                                              "batch": batch})
-            _background[key] = thread
-            thread.start()
-    return thread
