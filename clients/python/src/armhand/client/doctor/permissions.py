@@ -53,13 +53,21 @@ def _setting(config: zenoh.Config, key: str) -> object:
         return None
 
 
-def _secret(path: Path, what: str) -> Finding:
-    subject = str(path)
+def _file_check(path: Path, what: str, problems, ok: str) -> Finding:
+    """A file's stat: `problems(path, info, mode)` lists what is wrong with it (one Finding
+    joins them), `ok` describes it when nothing is."""
     try:
         info = path.stat()
     except OSError as error:
-        return Finding(AREA, subject, "problem", f"{what}: cannot read it ({error.strerror})")
+        return Finding(AREA, str(path), "problem", f"{what}: cannot read it ({error.strerror})")
     mode = stat.S_IMODE(info.st_mode)
+    wrong = problems(path, info, mode)
+    if wrong:
+        return Finding(AREA, str(path), "problem", f"{what}: " + "; ".join(wrong), {"mode": f"{mode:04o}"})
+    return Finding(AREA, str(path), "ok", f"{what}: mode {mode:04o}, {ok}", {"mode": f"{mode:04o}"})
+
+
+def _secret_problems(path: Path, info: os.stat_result, mode: int) -> list[str]:
     wrong = []
     if mode & 0o077:
         wrong.append(f"mode {mode:04o} lets group or others read it: chmod 600 {path}")
@@ -68,25 +76,23 @@ def _secret(path: Path, what: str) -> Finding:
                      f"service should own it (run the doctor as that user, or chown it)")
     if not os.access(path, os.R_OK):
         wrong.append("you cannot read it")
-    if wrong:
-        return Finding(AREA, subject, "problem", f"{what}: " + "; ".join(wrong), {"mode": f"{mode:04o}"})
-    return Finding(AREA, subject, "ok", f"{what}: mode {mode:04o}, yours", {"mode": f"{mode:04o}"})
+    return wrong
+
+
+def _public_problems(path: Path, info: os.stat_result, mode: int) -> list[str]:
+    if mode & 0o022:
+        return [f"mode {mode:04o} lets others change it: chmod 644 {path}"]
+    if not os.access(path, os.R_OK):
+        return [f"you cannot read it (mode {mode:04o}, owner {_user(info.st_uid)})"]
+    return []
+
+
+def _secret(path: Path, what: str) -> Finding:
+    return _file_check(path, what, _secret_problems, "yours")
 
 
 def _public(path: Path, what: str) -> Finding:
-    subject = str(path)
-    try:
-        info = path.stat()
-    except OSError as error:
-        return Finding(AREA, subject, "problem", f"{what}: cannot read it ({error.strerror})")
-    mode = stat.S_IMODE(info.st_mode)
-    if mode & 0o022:
-        return Finding(AREA, subject, "problem", f"{what}: mode {mode:04o} lets others change it: chmod 644 {path}",
-                       {"mode": f"{mode:04o}"})
-    if not os.access(path, os.R_OK):
-        return Finding(AREA, subject, "problem", f"{what}: you cannot read it (mode {mode:04o}, owner "
-                       f"{_user(info.st_uid)})", {"mode": f"{mode:04o}"})
-    return Finding(AREA, subject, "ok", f"{what}: mode {mode:04o}, not writable by others", {"mode": f"{mode:04o}"})
+    return _file_check(path, what, _public_problems, "not writable by others")
 
 
 def check_zenoh_files(config_path: Path | None) -> list[Finding]:
