@@ -30,9 +30,6 @@ ChangeHandler = Callable[[bool, str], None]
 _RESYNC_QUIET_MIN_S = 0.05
 _RESYNC_QUIET_CHARS = 10
 _RESYNC_LIMIT_S = 1.0
-# How often an idle line is looked at for a port closed under it. The servers poll far more
-# often, and a poll sees a closed port at once; this wakes the loop at rest, so not too often.
-_CLOSED_CHECK_S = 0.25
 
 
 class NotConnected(Exception):
@@ -117,14 +114,15 @@ class DeviceLink:
     async def _wait_lost(self, link: SerialLink) -> None:
         """Until an exchange declares the line lost or the port closes under us (unplugged
         between two exchanges: nobody is reading, so only the transport knows)."""
-        while link.is_open:
-            try:
-                async with asyncio.timeout(_CLOSED_CHECK_S):
-                    await self._lost.wait()
-                return
-            except TimeoutError:
-                pass
-        self.reason = f"{self.url} closed (device gone)"
+        lost = asyncio.ensure_future(self._lost.wait())
+        closed = asyncio.ensure_future(link.wait_closed())
+        try:
+            await asyncio.wait({lost, closed}, return_when=asyncio.FIRST_COMPLETED)
+        finally:
+            lost.cancel()
+            closed.cancel()
+        if not self._lost.is_set():
+            self.reason = f"{self.url} closed (device gone)"
 
     async def exchange(self, talk: Callable[[SerialLink], Awaitable[T]], *, poll: bool = False, stop: bool = False,
                        since: int | None = None, next_in_line: bool = False) -> T:
