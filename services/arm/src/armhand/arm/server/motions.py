@@ -100,8 +100,8 @@ class ArmMotions:
             if not queued:
                 raise
             # Checked with the hand as it is now; when its turn comes the hand may be
-            # elsewhere. Resolved (and its variable written ahead) all the same; the
-            # envelope is checked again then, before any byte of the statement.
+            # elsewhere. Resolved all the same (its variable is not written ahead); the
+            # envelope is checked again then, before any byte of it.
             prepared = await self._prepare(command, op, start_q, with_envelope=False)
         stops_before = self.tracker.stop_generation
         if queued:
@@ -153,9 +153,12 @@ class ArmMotions:
     async def _write_setup_ahead(self, prepared: PreparedMove, op: str) -> PreparedMove:
         """The queued move's temporary variable, written while the running move runs. If the
         controller will not take it now, it goes with the statement as usual."""
-        if not prepared.setup or self.tracker.queued > 1 or not self._fits_before_end(prepared.setup):
+        if (not prepared.setup or not prepared.envelope_checked or self.tracker.queued > 1
+                or not self._fits_before_end(prepared.setup)):
             # Moves queued behind this one share its temporary variable: only the first in
-            # line writes ahead (the rest write theirs with their statement).
+            # line writes ahead (the rest write theirs with their statement). Nor one that met
+            # the envelope on arrival: it may well be refused at its turn, and a refused move
+            # must have sent nothing.
             return prepared
         try:
             await self.requests.send(list(prepared.setup), f"{op}'s target (ahead of its turn)")
