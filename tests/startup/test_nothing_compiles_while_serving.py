@@ -1,16 +1,19 @@
-"""No kernel compiles, and none is even loaded, while a server answers commands after its
-start-up: the kinematics service's FK / IK / duration queries (single poses, short and
-long batches), and moves through an arm server on the CR1 simulator (MVJ, MOV, MVS: the
-envelope check, the path followed through IK, the motion model)."""
+"""No kernel compiles, and none is even loaded, while a server answers commands once its
+background loading is done: the kinematics service's FK / IK / duration queries (single
+poses, short and long batches), and moves through an arm server on the CR1 simulator (MVJ,
+MOV, MVS: the envelope check, the path followed through IK, the motion model). While the
+kernels are still loading, a move is served at once with their plain copies."""
 
 from __future__ import annotations
 
 import asyncio
+import threading
 
 import pytest
 
 from armhand.client.cell import Cell
-from armhand.kinematics import default_rv2a, matrix_to_xyzabc
+from armhand.kinematics import default_rv2a, matrix_to_xyzabc, wait_for_kernels
+from armhand.kinematics._kernels import warming_here
 from armhand.kinservice.serve_command import load_kernels
 from armhand.kinservice.service import KinematicsService
 from armhand.runtime import Node
@@ -65,8 +68,9 @@ async def test_the_kinematics_service_compiles_nothing_while_answering(zenoh_end
 
 async def test_an_arm_server_compiles_nothing_while_moving(tmp_path, zenoh_endpoint):
     async with arm_cell(tmp_path, zenoh_endpoint) as cell:
-        # The server and the simulator loaded their kernels before they served.
         await cell.ready()
+        # The server and the simulator started loading their kernels as they came up.
+        assert await asyncio.to_thread(wait_for_kernels, 100)
         arm = cell.arm
         T, _ = default_rv2a().fk(READY_Q)
         down = matrix_to_xyzabc(T)
@@ -81,3 +85,30 @@ async def test_an_arm_server_compiles_nothing_while_moving(tmp_path, zenoh_endpo
             await arm.wait_stop(timeout_s=20)
         assert compiled == []
         assert kernel_overloads() == before
+
+
+async def test_an_arm_server_moves_while_its_kernels_are_still_loading(tmp_path, zenoh_endpoint):
+    """What a move meets in the first second of a server's life: another thread holds the
+    loading. The move is checked, followed and timed with the plain copies, nothing waits
+    for numba, and it runs to its end."""
+    async with arm_cell(tmp_path, zenoh_endpoint) as cell:
+        await cell.ready()
+        assert await asyncio.to_thread(wait_for_kernels, 100)
+        holder = threading.Thread(target=lambda: None)
+        warming_here(True, holder)  # what load_in_background does for its thread
+        try:
+            T, _ = default_rv2a().fk(READY_Q)
+            down = matrix_to_xyzabc(T)
+            down[2] -= 30.0
+            before = kernel_overloads()
+            with compiles_recorded() as compiled:
+                reply = await cell.arm.mvs(down.tolist())
+                await cell.arm.wait_stop(timeout_s=20)
+                await cell.arm.mvj([10.0, 30.0, 100.0, 0.0, 45.0, 0.0])
+                await cell.arm.wait_stop(timeout_s=20)
+            assert reply.get("predicted_s", 1.0) > 0
+            assert compiled == [] and kernel_overloads() == before
+            state = await cell.arm.state()
+            assert abs(state["q"][0] - 10.0) < 0.01
+        finally:
+            warming_here(False, holder)

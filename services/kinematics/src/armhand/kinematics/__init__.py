@@ -45,7 +45,7 @@ from .transforms import (
     wrap_degrees,
     xyzabc_to_matrix,
 )
-from .warm import warmup
+from .warm import load_in_background, wait_for_kernels, warmup
 
 FL1_NAMES = ("LBF", "LBN", "LAF", "LAN", "RBF", "RBN", "RAF", "RAN")
 
@@ -68,6 +68,7 @@ __all__ = [
     "default_rv2a",
     "duration",
     "invert_transform",
+    "load_in_background",
     "matrix_to_xyzabc",
     "plan",
     "plan_arc",
@@ -75,6 +76,7 @@ __all__ = [
     "plan_mvs",
     "track_joints",
     "transform_error",
+    "wait_for_kernels",
     "warmup",
     "wrap_degrees",
     "xyzabc_to_matrix",

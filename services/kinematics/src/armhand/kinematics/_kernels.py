@@ -7,9 +7,10 @@ numba) at its top; the code that calls a kernel asks for its module here. The fi
 pays numba's import and the kernel's cache load (or compile); ``warmup()`` does that ahead
 of time, in the parts a process uses.
 
-Concurrent first uses (a service's background warm-up and its first request) are safe:
-Python's per-module import lock makes the second thread wait for the first one's import,
-and numba's compiler lock serialises loading the same kernel.
+While another thread loads kernels in the background (a service that is already alive:
+``warm.load_in_background``), every other thread gets the plain copy of a kernel module
+(_plain_kernels: the same source, uncompiled) instead of waiting for numba's import or its
+compiler lock; once the loading thread is done, the compiled ones.
 """
 
 from __future__ import annotations
@@ -19,19 +20,49 @@ import sys
 import threading
 from types import ModuleType
 
+from ._plain_kernels import plain
+
 _PACKAGE = __name__.rpartition(".")[0]
 _loaded: dict[str, ModuleType] = {}
-_warming: set[int] = set()  # the threads loading kernels in the background (RV2A.fk)
+_numba_import_lock = threading.Lock()
+_warming_lock = threading.Lock()
+_warming: dict[int, int] = {}  # id() of the threads loading kernels -> how many loads each runs
 
 
 def kernels(name: str) -> ModuleType:
     """The kernel module ``armhand.kinematics.<name>`` (e.g. "_arm_fk_kernels",
-    "motion._motion_kernels"), imported on the first call."""
+    "motion._motion_kernels"), imported on the first call; its plain copy while another
+    thread loads kernels."""
+    if _warming and warming():
+        return plain(name)
     module = _loaded.get(name)
     if module is None:
+        import_numba()
         module = importlib.import_module(f"{_PACKAGE}.{name}")
         _loaded[name] = module
     return module
+
+
+def import_numba() -> None:
+    """Import numba without letting it import scipy, where scipy is installed but not loaded.
+
+    numba probes scipy's BLAS when it loads (numba.np.arraymath), to offer np.dot and
+    friends in kernels: half a second of CPU here, for an import our kernels never use (they
+    are scalar code). A lab installation has no scipy; a development environment does (the
+    peer libraries of the benchmarks bring it), and this keeps the two alike. A process that
+    imported scipy already keeps it, and numba's BLAS with it."""
+    if "numba" in sys.modules or "scipy" in sys.modules:
+        return
+    with _numba_import_lock:
+        if "numba" in sys.modules:
+            return
+        sys.modules["scipy"] = None  # type: ignore[assignment]  # `import scipy` raises ImportError
+        try:
+            importlib.import_module("numba")
+            importlib.import_module("numba.np.arraymath")
+        finally:
+            if sys.modules.get("scipy", 0) is None:
+                del sys.modules["scipy"]
 
 
 def ready(name: str, kernel: str):
@@ -47,14 +78,22 @@ def ready(name: str, kernel: str):
 
 
 def warming() -> bool:
-    """Whether another thread is loading kernels in the background now: single-pose FK is
-    then answered uncompiled rather than waiting for numba (see RV2A.fk)."""
-    return bool(_warming) and (len(_warming) > 1 or threading.get_ident() not in _warming)
+    """Whether another thread is loading kernels now and this one is not: this thread then
+    runs them uncompiled rather than waiting for numba. A loading thread gets the compiled
+    ones (two may load side by side: the services of one process)."""
+    return bool(_warming) and id(threading.current_thread()) not in _warming
 
 
-def warming_here(active: bool) -> None:
-    """Mark this thread as a background warm-up (or no longer one)."""
-    (_warming.add if active else _warming.discard)(threading.get_ident())
+def warming_here(active: bool, thread: threading.Thread | None = None) -> None:
+    """Mark this thread (or ``thread``, before it starts) as a background warm-up, or no
+    longer one."""
+    key = id(thread) if thread is not None else id(threading.current_thread())
+    with _warming_lock:  # nested marks (warmup inside a background loader) are counted
+        count = _warming.get(key, 0) + (1 if active else -1)
+        if count > 0:
+            _warming[key] = count
+        else:
+            _warming.pop(key, None)
 
 
 def entry_point(dispatcher, *examples):

@@ -244,11 +244,16 @@ class RV2A:
         arr = np.asarray(target, np.float64)
         shape = arr.shape
         if shape == (4, 4) or shape == (6,):
-            if self._ik_entry is None:
+            if self._ik_entry is None and not warming():
                 self._single_pose_entries()
             arr = np.ascontiguousarray(arr)
             out = np.empty(_SOLUTIONS_SHAPE)
-            (self._ik_entry if shape == (4, 4) else self._ik_xyzabc_entry)(arr, self.frames(tool, base).ik_vector, out)
+            if self._ik_entry is None:  # kernels still loading in another thread: uncompiled
+                plain_ik = kernels("_arm_ik_kernels")
+                solve = plain_ik.ik_one_into if shape == (4, 4) else plain_ik.ik_one_xyzabc_into
+            else:
+                solve = self._ik_entry if shape == (4, 4) else self._ik_xyzabc_entry
+            solve(arr, self.frames(tool, base).ik_vector, out)
             return out
         f = self.frames(tool, base)
         ik_kernels = kernels("_arm_ik_kernels")

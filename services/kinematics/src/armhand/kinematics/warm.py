@@ -4,11 +4,13 @@ now or in a background thread (see armhand.kinematics._kernels for why they load
 from __future__ import annotations
 
 import logging
+import threading
 import time
 
 import numpy as np
 
 from ._compile_locks import first_alone
+from ._kernels import import_numba, warming_here
 from .arm import RV2A, default_rv2a
 from .motion import plan_mov, plan_mvs, track_joints
 from .rotations import matrix_to_quaternion, quaternion_to_matrix, slerp
@@ -28,9 +30,22 @@ def warmup(*, fk: bool = True, ik: bool = True, motion: bool = True, envelope: b
     parallel kernels for batches of 256 and more (and numba's thread pool), the slow ones to
     compile, which only the kinematics service needs at start (elsewhere they load on the
     first big batch). A process calls this at start-up, before it serves, with the
-    parts it uses, so its first request is not the slow one.
+    parts it uses, so its first request is not the slow one (or ``load_in_background``).
+    While it runs, the process's other threads get the kernels' plain copies.
     """
     started = time.process_time()
+    warming_here(True)  # this thread loads the compiled kernels; other threads run plain meanwhile
+    try:
+        _warm(fk=fk, ik=ik, motion=motion, envelope=envelope, batch=batch)
+    finally:
+        warming_here(False)
+    # Process CPU (every thread's) while this ran: what `armhand bench start` reads next to it.
+    parts_loaded = [part for part, wanted in zip(_PART_NAMES, (fk, ik, motion, envelope, batch), strict=True) if wanted]
+    _log.info("kernels loaded", extra={"fields": {"parts": ",".join(parts_loaded),
+                                                  "cpu_s": round(time.process_time() - started, 3)}})
+
+
+def _warm(*, fk: bool, ik: bool, motion: bool, envelope: bool, batch: bool) -> None:
     _start_numba()
     arm = default_rv2a()
     q = np.array([0.0, 0.0, 90.0, 0.0, 30.0, 0.0])
@@ -49,14 +64,65 @@ def warmup(*, fk: bool = True, ik: bool = True, motion: bool = True, envelope: b
     for part in later:
         with first_alone(part):
             _PARTS[part](arm, T, q)
-    # Process CPU (every thread's) while this ran: what `armhand bench start` reads next to it.
-    _log.info("kernels loaded", extra={"fields": {"parts": ",".join(parts_loaded),
-                                                  "cpu_s": round(time.process_time() - started, 3)}})
+
+
+_PART_NAMES = ("fk", "ik", "motion", "envelope", "batch")
+_requested: set[str] = set()
+_loaders: list[threading.Thread] = []
+_loaders_lock = threading.Lock()
+
+
+def load_in_background(**parts: bool) -> threading.Thread | None:
+    """Start loading the kernels of ``parts`` (as for ``warmup``: every part unless told
+    otherwise) in a thread, and return at once: a service calls this, then declares itself
+    alive. Until the thread is done, every other thread runs the kernels' plain copies (see
+    _kernels), so the first requests are answered at once, only slower (milliseconds rather
+    than microseconds); then the compiled ones. Nothing waits on numba's import or compiler
+    lock meanwhile. Returns the thread, or None when those parts are loading or loaded
+    already (two services in one process ask for their parts each).
+
+    Only the kinematics service loads this way: its single-pose answers stay near a Zenoh
+    echo uncompiled. A move's envelope check or an MVS path does not (~100 ms against its 2
+    ms goal), so the arm server, the coordinator and the CR1 simulator call ``warmup``
+    before they are alive."""
+    wanted = {name for name in _PART_NAMES if parts.get(name, True)}
+    with _loaders_lock:
+        missing = wanted - _requested
+        if not missing:
+            return None
+        _requested.update(missing)
+        chosen = {name: name in missing for name in _PART_NAMES}
+        loader = threading.Thread(target=_load, kwargs=chosen, name="kernel-load", daemon=True)
+        warming_here(True, loader)
+        _loaders.append(loader)
+    loader.start()
+    return loader
+
+
+def wait_for_kernels(timeout: float | None = None) -> bool:
+    """Wait until every background loading started so far is done (True), or until
+    ``timeout`` s passed (False)."""
+    deadline = None if timeout is None else time.monotonic() + timeout
+    for loader in list(_loaders):
+        loader.join(None if deadline is None else max(0.0, deadline - time.monotonic()))
+        if loader.is_alive():
+            return False
+    return True
+
+
+def _load(**parts: bool) -> None:
+    try:
+        warmup(**parts)
+    except Exception:  # the plain copies keep serving; a compiled kernel then loads on first use
+        _log.exception("loading the kernels in the background failed")
+    finally:
+        warming_here(False, threading.current_thread())
 
 
 def _start_numba() -> None:
     """numba's import and the set-up of its code generator (its first cache load does that,
     ~0.7 s): outside the compile locks, so that processes on a warm cache do it side by side."""
+    import_numba()
     try:
         from numba.core.registry import cpu_target
 

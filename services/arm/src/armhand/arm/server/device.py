@@ -62,10 +62,11 @@ class ArmServer(DeviceServer):
 
     async def prepare(self) -> None:
         # Load (or compile) the kernels a move is checked and followed with before serving, off
-        # the loop: alive means a move is taken at once. Loaded behind the liveliness token, a
-        # move that came first had to wait for them (seconds on a loaded machine, tens on an
-        # empty cache) and either outlived its client's patience or stalled the loop on numba's
-        # compiler lock.
+        # the loop: alive means a move is checked in its goal's 2 ms. Served behind the
+        # liveliness token with the kernels' plain copies meanwhile, a first move's envelope
+        # check took ~100 ms and an MVS's path ~50 ms more (see kinematics/_plain_kernels.py);
+        # waiting for numba instead outlived a client's patience. The kinematics service, whose
+        # single-pose answers the plain copies keep fast enough, loads behind its token.
         await asyncio.to_thread(warmup, batch=False)
 
     def state(self) -> msg.ArmState:

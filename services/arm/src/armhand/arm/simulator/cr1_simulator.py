@@ -113,9 +113,11 @@ class CR1Simulator(FaultSwitches):
 
     async def start(self) -> str:
         """Create the pty (and the link); returns the pty path."""
-        # Load (or compile) the motion model's kernels before the pty exists, off the loop: in
+        # Load (or compile) the motion model's kernels before the pty exists, off the loop. In
         # the background, the first move stalled the simulator's loop for seconds on numba's
-        # compiler lock, and its answers came later than a real controller's.
+        # compiler lock; with the kernels' plain copies meanwhile, an MVS's path took ~50 ms
+        # on the loop and the driver saw a slow line. Either way its answers came later than a
+        # real controller's.
         await asyncio.to_thread(warmup, envelope=False, batch=False)
         if self._loop is None:
             self._loop = asyncio.get_running_loop()
