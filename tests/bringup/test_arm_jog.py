@@ -55,7 +55,7 @@ async def test_jog_refuses_then_steps_teaches_and_stops(tmp_path, zenoh_endpoint
         mark = cell.mark()
         async with lease(cell.client, "operator-1", devices=("arm",)), PtyTerminal(argv) as term:
             await term.expect(r"refused \(forbidden\): .*'operator-1'.*run it again")
-            assert await term.exit_code() == 1
+            assert await term.exit_code() == 3  # not allowed: another holds the lease
         assert cell.command_lines_since(mark) == []
 
         async with PtyTerminal(argv) as term:

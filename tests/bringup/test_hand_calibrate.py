@@ -53,7 +53,7 @@ async def test_calibrate_refuses_without_the_lease_and_moves_nothing(tmp_path, z
     async with powered_up_hand(tmp_path, zenoh_endpoint, hidden) as (_sim, moves, client):
         async with lease(client, "operator-1", devices=("hand",)), PtyTerminal(argv) as term:
             await term.expect(r"refused: .*leased to 'operator-1'.*run it again")
-            assert await term.exit_code() == 1
+            assert await term.exit_code() == 3  # not allowed: another holds the lease
         assert moves.first_moves() == {}
     assert not (tmp_path / "out.toml").exists()
 

@@ -12,6 +12,7 @@ import pytest
 
 from armhand.client.cli import arm_command, hand_command
 from armhand.client.cli.device_commands import DeviceCli, subcommands
+from armhand.client.cli.grammar import Parser, finish
 from armhand.client.cli.main import main
 from armhand.schemas import checked
 from armhand.schemas.arm import ARM, ARM_COMMANDS, ArmCommand, FlagReply, Stop
@@ -24,14 +25,16 @@ EVERY_OP = [(device, c.op_name()) for device, (commands, _) in DEVICES.items() f
 
 
 def parser_of(cli: DeviceCli) -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="armhand test")
+    """The device's parser under the command line's grammar (options after the op too)."""
+    parser = Parser(prog="armhand test")
     cli.add_arguments(parser)
+    finish(parser)
     return parser
 
 
 def parsed(line: str) -> argparse.Namespace:
     device, *words = shlex.split(line)
-    return parser_of(DEVICES[device][1].CLI).parse_args(words)
+    return parser_of(DEVICES[device][1].CLI).parse(words)
 
 
 def built(line: str) -> Command:
@@ -41,9 +44,7 @@ def built(line: str) -> Command:
 
 @pytest.mark.parametrize(("device", "op"), EVERY_OP)
 def test_every_op_has_a_subcommand_with_help(device, op, capsys):
-    with pytest.raises(SystemExit) as exited:
-        main([device, op.replace("_", "-"), "--help"])
-    assert exited.value.code == 0
+    assert main([device, op.replace("_", "-"), "--help"]) == 0
     out = capsys.readouterr().out
     assert out.startswith(f"usage: armhand {device} {op.replace('_', '-')}")
     assert "--prefix" in out  # the network flags after the op too
@@ -51,9 +52,7 @@ def test_every_op_has_a_subcommand_with_help(device, op, capsys):
 
 @pytest.mark.parametrize("device", DEVICES)
 def test_the_device_help_lists_every_op_and_state(device, capsys):
-    with pytest.raises(SystemExit) as exited:
-        main([device, "--help"])
-    assert exited.value.code == 0
+    assert main([device, "--help"]) == 0
     out = capsys.readouterr().out
     for command in DEVICES[device][0].commands:
         assert f"    {command.op_name().replace('_', '-')} " in out
@@ -139,7 +138,7 @@ def test_an_op_added_to_a_command_set_is_a_subcommand_with_no_cli_edit(capsys):
 
     extended = DeviceCommands("arm", ArmCommand | GetFlagAgain, (*ARM_COMMANDS, GetFlagAgain), stop=Stop)
     cli = DeviceCli(extended, formatters=arm_command.CLI.formatters, print_state=arm_command.print_state)
-    args = parser_of(cli).parse_args(["get-flag-again", "--json"])
+    args = parser_of(cli).parse(["get-flag-again", "--json"])
     assert args.subcommand.build(args) == GetFlagAgain() and args.json
     with pytest.raises(SystemExit):
         parser_of(cli).parse_args(["--help"])
@@ -162,9 +161,5 @@ def test_an_op_added_to_a_command_set_is_a_subcommand_with_no_cli_edit(capsys):
 def test_bad_arguments_exit_2_before_anything_is_sent(line, says, capsys):
     # A prefix nobody serves: had anything been sent, the exit would be 3 (no server).
     words = [*shlex.split(line), "--prefix", "armhand-nobody-here", "--no-multicast-scouting"]
-    try:
-        code = main(words)
-    except SystemExit as exited:  # argparse's own refusals
-        code = exited.code
-    assert code == 2
+    assert main(words) == 2  # argparse's own refusals too: main returns their status
     assert says in capsys.readouterr().err

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 
-from armhand.client.cli.main import _parser  # (the CLI's own parser: what systemd will run)
+from armhand.client.cli.main import build_parser  # (the CLI's own parser: what systemd will run)
 from armhand.client.cli.registry import find
 from tests.deploy.deploy_helpers import DEPLOY
 from tests.units.unit_files import all_units, exec_argv
@@ -48,7 +48,7 @@ def test_unit_runs_an_armhand_command_and_restarts(unit):
     argv = _armhand_argv(exec_argv(unit, ROOTS, {}))
     command, used = find(argv)
     assert command is not None, argv
-    args = _parser(command, importlib.import_module(command.module)).parse_args(argv[used:])
+    args = build_parser(command, importlib.import_module(command.module)).parse(argv[used:])
     if unit.instance:
         assert command.words == ("serve", unit.instance)
     for name in ("config", "zenoh_config"):

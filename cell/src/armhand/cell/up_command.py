@@ -4,10 +4,16 @@ from __future__ import annotations
 
 import argparse
 import asyncio
+import contextlib
 import signal
 import sys
+import tempfile
+from collections.abc import Iterator
+from pathlib import Path
 
 from armhand.cell.supervisor import Supervisor, start_simulated_cell
+from armhand.runtime import exit_codes
+from armhand.runtime.file_arguments import is_stdin, read_stdin
 from armhand.runtime.zenoh_config import config_from_args, settings_from_args
 
 HELP = "start the services of a config (one machine: all of them; --sim: on simulators)"
@@ -21,7 +27,11 @@ DESCRIPTION = """Start a cell's services on this machine and keep them until Ctr
                                    the same, joining the lab's router instead of starting one
 
 Other programs join the cell with `--connect <the printed endpoint>` (e.g. `armhand state
---connect tcp/127.0.0.1:7447`)."""
+--connect tcp/127.0.0.1:7447`). `--config -` (or `--zenoh-config -`) reads the file from
+standard input: `armhand up --config - < lab.toml`.
+
+Exit status: 0 stopped by Ctrl-C / SIGTERM, 1 a service failed (to start or later), 2 bad
+arguments or settings."""
 
 SERVICES = ("arm", "hand", "kin", "coord")
 
@@ -33,14 +43,17 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--endpoint", help="router endpoint to listen on (default: a free port on 127.0.0.1)")
 
 
-async def _serve_config(supervisor: Supervisor, args: argparse.Namespace) -> None:
-    settings = settings_from_args(args, "up")
-    services = settings.get("services", list(SERVICES))
+def _services(args: argparse.Namespace) -> list[str]:
+    """The services of [up] services in --config; OSError or ValueError when unusable."""
+    services = settings_from_args(args, "up").get("services", list(SERVICES))
     unknown = [s for s in services if s not in SERVICES]
     if unknown:
-        raise SystemExit(
-            f"armhand up: unknown service {', '.join(unknown)} in [up] services; choose from {', '.join(SERVICES)}"
-        )
+        raise ValueError(f"unknown service {', '.join(unknown)} in [up] services; choose from {', '.join(SERVICES)}")
+    return services
+
+
+async def _serve_config(supervisor: Supervisor, args: argparse.Namespace) -> None:
+    services = _services(args)
     if supervisor.network_flags is not None:
         await supervisor.join(config_from_args(args))
     else:
@@ -69,8 +82,28 @@ def _lab_network_flags(args: argparse.Namespace) -> list[str] | None:
 def run(args: argparse.Namespace) -> int:
     if not args.sim and not args.config:
         print("armhand up: give --sim (simulators) or --config FILE (real devices)", file=sys.stderr)
-        return 2
-    return asyncio.run(_up(args))
+        return exit_codes.USAGE
+    with _stdin_as_files(args):
+        try:
+            if not args.sim:
+                _services(args)
+        except (OSError, ValueError) as error:  # TOMLDecodeError is a ValueError
+            print(f"armhand up: {args.config}: {error}", file=sys.stderr)
+            return exit_codes.USAGE
+        return asyncio.run(_up(args))
+
+
+@contextlib.contextmanager
+def _stdin_as_files(args: argparse.Namespace) -> Iterator[None]:
+    """A `-` of --config / --zenoh-config as a file the services are started with: each is
+    its own process and cannot read this one's standard input."""
+    with tempfile.TemporaryDirectory(prefix="armhand-up-") as folder:
+        for name, file_name in (("config", "services.toml"), ("zenoh_config", "zenoh.json5")):
+            if is_stdin(getattr(args, name)):
+                path = Path(folder) / file_name
+                path.write_text(read_stdin(), encoding="utf-8")
+                setattr(args, name, path)
+        yield
 
 
 async def _up(args: argparse.Namespace) -> int:
@@ -110,15 +143,15 @@ async def _up(args: argparse.Namespace) -> int:
                         f"{child.name} exited with {child.process.returncode}:\n" + "".join(child.output[-20:]),
                         file=sys.stderr,
                     )
-                return 1
+                return exit_codes.REFUSED
             try:
                 async with asyncio.timeout(0.5):
                     await stop.wait()
             except TimeoutError:
                 pass
-        return 0
+        return exit_codes.OK
     except RuntimeError as error:
         print(f"armhand up: {error}", file=sys.stderr)
-        return 1
+        return exit_codes.REFUSED
     finally:
         await supervisor.stop()

@@ -17,6 +17,7 @@ from armhand.arm.timing_calibration.session import CalibrationResult, calibrate
 from armhand.kinematics import RV2A
 from armhand.kinematics.motion import MotionTiming, timed_arm, timing_of
 from armhand.kinematics.motion.timing_fit import MoveRecord, predicted_running_s
+from armhand.runtime import exit_codes
 from armhand.runtime.serial_link import LineFraming, SerialClosed
 from armhand.runtime.zenoh_config import device_port, settings_from_args
 
@@ -47,7 +48,10 @@ around it: every joint moves by up to --amplitude degrees. OVRD stays as set (th
 scale with it); at the end SPD, JOVRD and ACCEL are back at their power-up values, which is
 what the arm server assumes when it connects. A refusal, an alarm or a move that does not end stops the arm where it
 is. Without --yes it asks before moving (and refuses when there is no terminal to ask).
---dry-run prints the plan and moves nothing."""
+--dry-run prints the plan and moves nothing.
+
+Exit status: 0 written (or, with --dry-run, planned), 1 refused (the reason on stderr), 2 bad
+arguments."""
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -97,15 +101,15 @@ def run(args: argparse.Namespace) -> int:
         robot = timed_arm(args.timing, RV2A.from_file(args.arm) if args.arm else None)
     except (OSError, ValueError) as error:
         print(f"armhand calibrate arm-timing: {error}", file=sys.stderr)
-        return 2
+        return exit_codes.USAGE
     try:
         return asyncio.run(_main(args, port, framing, robot))
     except Refusal as refusal:
         print(f"armhand calibrate arm-timing: {refusal}", file=sys.stderr)
-        return 1
+        return exit_codes.REFUSED
     except KeyboardInterrupt:
         print("armhand calibrate arm-timing: interrupted; the arm was stopped", file=sys.stderr)
-        return 130
+        return exit_codes.INTERRUPTED
 
 
 def _progress(args: argparse.Namespace):

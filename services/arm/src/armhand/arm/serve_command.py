@@ -11,7 +11,7 @@ from armhand.arm.server.envelope_guard import use_envelope
 from armhand.arm.server.line import DEFAULT_ANSWER_MARGIN_S, DEFAULT_MOVE_GAP_S
 from armhand.kinematics.envelope import read_envelope
 from armhand.kinematics.motion import timed_arm
-from armhand.runtime import Node, run_service
+from armhand.runtime import Node, exit_codes, run_service
 from armhand.runtime.serial_link import LineFraming
 from armhand.runtime.zenoh_config import (
     add_require_identity_argument,
@@ -83,7 +83,7 @@ def run(args: argparse.Namespace) -> int:
         robot = timed_arm(_setting(args, settings, "timing", None))
     except (OSError, ValueError) as error:
         print(f"armhand serve arm: {error}", file=sys.stderr)
-        return 2
+        return exit_codes.USAGE
 
     async def main(node: Node, stop: asyncio.Event) -> None:
         server = ArmServer(node, port, baud=baud, framing=framing, state_hz=state_hz,

@@ -17,7 +17,7 @@ import sys
 from armhand.arm.simulator.controller import INITIAL_Q
 from armhand.arm.simulator.cr1_simulator import CR1_FRAMING, CR1Simulator
 from armhand.kinematics.motion import timed_arm
-from armhand.runtime import logs
+from armhand.runtime import exit_codes, logs
 from armhand.runtime.simulator_process import FAULTS_HELP, run_simulator
 
 __all__ = ["DESCRIPTION", "HELP", "add_arguments", "run"]
@@ -79,6 +79,6 @@ def run(args: argparse.Namespace) -> int:
                                  speed_factor=args.speed_factor, initial_q=args.initial_joints, robot=robot)
     except (OSError, ValueError) as exc:
         print(f"armhand sim cr1: {exc}", file=sys.stderr)
-        return 2
+        return exit_codes.USAGE
     return run_simulator(simulator, "cr1", fault_console=args.faults)
 

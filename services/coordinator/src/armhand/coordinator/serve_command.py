@@ -12,7 +12,7 @@ from armhand.coordinator.service import Coordinator
 from armhand.kinematics import warmup
 from armhand.kinematics.envelope import read_envelope
 from armhand.kinematics.motion import timed_arm
-from armhand.runtime import Node, run_service
+from armhand.runtime import Node, exit_codes, run_service
 from armhand.runtime.zenoh_config import identity_from_args, settings_from_args
 
 HELP = "coordinator (synchronised arm+hand sequences)"
@@ -51,13 +51,14 @@ def run(args: argparse.Namespace) -> int:
         robot = timed_arm(args.timing or settings.get("timing"))
     except (OSError, ValueError, CellConfigError) as error:
         print(f"armhand serve coord: {error}", file=sys.stderr)
-        return 2
+        return exit_codes.USAGE
     sequences = args.sequences or (Path(settings["sequences"]) if "sequences" in settings else None)
 
     async def main(node: Node, stop: asyncio.Event) -> None:
         node.log.info("identity", identity=identity)
         # The planner's IK, motion model and envelope check, before it serves (off the loop):
-        # alive means a run is planned at once, not after seconds of kernel loading.
+        # alive means a run is planned at once (with the kernels' plain copies the envelope
+        # check of each step alone took ~100 ms, and synchronised starts came too late).
         await asyncio.to_thread(warmup, batch=False)
         await Coordinator(node, cell, sequences, identity=identity, envelope=envelope, robot=robot).run(stop)
 

@@ -19,7 +19,7 @@ from armhand.hand.calibrate.session import STEPS_US, CalibrationSession
 from armhand.hand.calibration import CalibrationError, HandCalibration, JointCalibration
 from armhand.hand.calibration_file import DEFAULT_CALIBRATION_RESOURCE, load_calibration
 from armhand.hand.joint_matrix import JointId
-from armhand.runtime import Node, NoService, RequestTimeout, logs
+from armhand.runtime import Node, NoService, RequestTimeout, exit_codes, logs
 from armhand.runtime.files import write_atomically
 from armhand.runtime.terminal import Keyboard, NotATerminal, Screen
 from armhand.runtime.zenoh_config import config_from_args, identity_from_args, keys_from_args
@@ -44,7 +44,8 @@ servos and limits are kept, and only the calibrated pulses change in the copy wr
 --out (a [home] posture the new pulses put out of range is moved into range, and said so).
 
 Exit status: 0 written (or nothing to write), 1 refused or not written, 2 bad arguments
-or not a terminal, 3 no hand server reachable."""
+or not a terminal, 3 no hand server reachable or its lease held by someone else, 4 no
+answer in time."""
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -69,18 +70,18 @@ def run(args: argparse.Namespace) -> int:
         joints = _chosen(base, args.channel)
     except (OSError, CalibrationError, ValueError) as error:
         print(f"armhand hand calibrate: {error}", file=sys.stderr)
-        return 2
+        return exit_codes.USAGE
     if args.jog_rate <= 0:
         print("armhand hand calibrate: --jog-rate must be positive", file=sys.stderr)
-        return 2
+        return exit_codes.USAGE
     if not sys.stdin.isatty():
         print("armhand hand calibrate is interactive: run it in a terminal", file=sys.stderr)
-        return 2
+        return exit_codes.USAGE
     try:
         return asyncio.run(_main(args, base_text, joints))
     except KeyboardInterrupt:  # the lease was given back and the terminal restored on the way out
         print("\ninterrupted: nothing written", file=sys.stderr)
-        return 130
+        return exit_codes.INTERRUPTED
 
 
 def _base_text(path: str | None) -> str:
@@ -106,26 +107,29 @@ async def _main(args: argparse.Namespace, base_text: str, joints: list[JointCali
         config = config_from_args(args)
         node = await Node.open(config, keys_from_args(args), "hand-calibrate",
                                identity=identity_from_args(args, config))
-    except ValueError as error:
+    except (OSError, ValueError) as error:  # OSError: e.g. --zenoh-config - with the terminal as stdin
         print(f"armhand hand calibrate: {error}", file=sys.stderr)
-        return 2
+        return exit_codes.USAGE
     link = HandLink(node, f"calibrate-{node.run_id}")
     try:
         try:
             state = await link.find_server()
-        except (NoService, RequestTimeout):
+        except NoService:
             print(f"no hand server answers under prefix {args.prefix!r}; start it (`armhand serve hand --port ...`) "
                   "or point --connect at its machine", file=sys.stderr)
-            return 3
+            return exit_codes.UNAVAILABLE
+        except RequestTimeout as error:
+            print(f"the hand server did not answer in time: {error}", file=sys.stderr)
+            return exit_codes.TIMEOUT
         if not state.connected or state.fault:
             why = f"its line has a fault: {state.fault}" if state.fault else "it has no SSC-32 on its line"
             print(f"refused: the hand server cannot move the hand: {why}", file=sys.stderr)
-            return 1
+            return exit_codes.REFUSED
         try:
             await link.acquire()
-        except LeaseRefused as error:
+        except LeaseRefused as error:  # the lease is someone else's: not allowed now
             print(f"refused: {error}", file=sys.stderr)
-            return 1
+            return exit_codes.UNAVAILABLE
         screen = Screen()
         session = CalibrationSession(link, joints, screen, step_us=args.step, jog_rate_us_per_s=args.jog_rate)
         try:
@@ -133,11 +137,11 @@ async def _main(args: argparse.Namespace, base_text: str, joints: list[JointCali
                 outcome = await session.run(keyboard)
         except NotATerminal as error:
             print(f"armhand hand calibrate: {error}", file=sys.stderr)
-            return 2
+            return exit_codes.USAGE
         except EOFError:
             screen.done()
             print("the terminal closed: nothing written", file=sys.stderr)
-            return 1
+            return exit_codes.REFUSED
         finally:
             await link.release()
         screen.done()
@@ -164,7 +168,7 @@ def _write(args: argparse.Namespace, base_text: str, results: dict[JointId, Cali
         write_atomically(args.out, text)
     except (CalibrationWriteError, OSError) as error:
         print(f"not written: {error} (the values above are what the marks gave)", file=sys.stderr)
-        return 1
+        return exit_codes.REFUSED
     for change in home_changes:
         print(change)
     print(f"wrote {args.out}: {len(results)} servo(s) calibrated; use it with "

@@ -9,7 +9,7 @@ import sys
 from armhand.hand.calibration import CalibrationError
 from armhand.hand.calibration_file import load_calibration
 from armhand.hand.server import DEFAULT_MS, HandServer
-from armhand.runtime import Node, run_service
+from armhand.runtime import Node, exit_codes, run_service
 from armhand.runtime.zenoh_config import (
     add_require_identity_argument,
     device_port,
@@ -46,7 +46,7 @@ def run(args: argparse.Namespace) -> int:
         require_identity = require_identity_from_args(args, settings)
     except (OSError, ValueError, CalibrationError) as error:
         print(f"armhand serve hand: {error}", file=sys.stderr)
-        return 2
+        return exit_codes.USAGE
 
     async def main(node: Node, stop: asyncio.Event) -> None:
         server = HandServer(

@@ -18,7 +18,7 @@ import sys
 from armhand.hand.calibration import CalibrationError
 from armhand.hand.calibration_file import load_calibration
 from armhand.hand.simulator import DEFAULT_VERSION, SSC32_BAUD_RATES, Ssc32Simulator
-from armhand.runtime import logs
+from armhand.runtime import exit_codes, logs
 from armhand.runtime.simulator_process import FAULTS_HELP, run_simulator
 
 __all__ = ["HELP", "add_arguments", "run"]
@@ -53,7 +53,7 @@ def run(args: argparse.Namespace) -> int:
         calibration = load_calibration(args.calibration)
     except (OSError, CalibrationError) as exc:
         print(f"armhand sim ssc32: {exc}", file=sys.stderr)
-        return 2
+        return exit_codes.USAGE
     initial = None
     if args.initial_pulse is not None:
         initial = dict.fromkeys(calibration.channels, args.initial_pulse)

@@ -6,10 +6,10 @@ import argparse
 import asyncio
 import sys
 
-from armhand.kinematics import RV2A, Talos, warmup
+from armhand.kinematics import RV2A, Talos, load_in_background, warmup
 from armhand.kinematics.motion import timed_arm
 from armhand.kinservice.service import KinematicsService
-from armhand.runtime import Node, run_service
+from armhand.runtime import Node, exit_codes, run_service
 from armhand.runtime.zenoh_config import settings_from_args
 
 HELP = "kinematics service (FK/IK queries)"
@@ -28,28 +28,33 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--timing", metavar="FILE", help="the arm's motion timing overlay TOML (default: nominal)")
 
 
+# Every kernel a query can reach, the parallel batch ones too.
+KERNEL_PARTS = {"envelope": False, "batch": True}
+
+
 def load_kernels() -> None:
-    """What the service loads before it serves: every kernel a query can reach, the parallel
-    batch ones too. Queries are answered on Zenoh's threads, which must never wait for a
-    kernel to load."""
-    warmup(envelope=False, batch=True)
+    """The service's kernels, loaded now (what its background loading does)."""
+    warmup(**KERNEL_PARTS)
 
 
 def run(args: argparse.Namespace) -> int:
-    settings = settings_from_args(args, "kin")
-    arm_file = args.arm or settings.get("arm")
-    hand_file = args.hand or settings.get("hand")
-    timing_file = getattr(args, "timing", None) or settings.get("timing")
     try:
+        settings = settings_from_args(args, "kin")
+        arm_file = args.arm or settings.get("arm")
+        hand_file = args.hand or settings.get("hand")
+        timing_file = getattr(args, "timing", None) or settings.get("timing")
         arm = RV2A.from_file(arm_file) if arm_file else None
         arm = timed_arm(timing_file, arm) if timing_file else arm
+        hand = Talos.from_file(hand_file) if hand_file else None
     except (OSError, ValueError) as error:
         print(f"armhand serve kin: {error}", file=sys.stderr)
-        return 2
-    service = KinematicsService(arm, Talos.from_file(hand_file) if hand_file else None)
+        return exit_codes.USAGE
+    service = KinematicsService(arm, hand)
 
     async def main(node: Node, stop: asyncio.Event) -> None:
-        await asyncio.to_thread(load_kernels)
+        # Queries answered before the kernels are in get their plain copies (on Zenoh's threads
+        # too: those must never wait for numba's import or compiler lock).
+        load_in_background(**KERNEL_PARTS)
         service.declare(node)
         node.log.info("serving", keys=node.keys.kin("arm/fk").rsplit("/", 2)[0] + "/**")
         await stop.wait()

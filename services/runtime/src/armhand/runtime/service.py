@@ -7,10 +7,13 @@ from __future__ import annotations
 import argparse
 import asyncio
 import signal
+import sys
 from collections.abc import Callable, Coroutine
 from typing import Any
 
-from armhand.runtime import logs
+import zenoh
+
+from armhand.runtime import exit_codes, logs
 from armhand.runtime.node import Node
 from armhand.runtime.zenoh_config import config_from_args, keys_from_args
 
@@ -32,9 +35,18 @@ async def _run(args: argparse.Namespace, name: str, main: ServiceMain, alive: bo
     loop = asyncio.get_running_loop()
     for signum in (signal.SIGINT, signal.SIGTERM):
         loop.add_signal_handler(signum, stop.set)
-    node = await Node.open(config_from_args(args), keys_from_args(args), name)
+    try:
+        config = config_from_args(args)
+    except (OSError, ValueError, zenoh.ZError) as error:  # the file, or a flag zenoh refuses
+        print(f"armhand {name}: unusable Zenoh configuration: {error}", file=sys.stderr)
+        return exit_codes.USAGE
+    try:
+        node = await Node.open(config, keys_from_args(args), name)
+    except zenoh.ZError as error:
+        print(f"armhand {name}: cannot open a Zenoh session: {error}", file=sys.stderr)
+        return exit_codes.UNAVAILABLE
     node.log.info("started", prefix=node.keys.prefix, run=node.run_id)
-    code = 0
+    code = exit_codes.OK
     try:
         if alive and serves:
             node.declare_alive_once_serving(name)
@@ -52,7 +64,7 @@ async def _run(args: argparse.Namespace, name: str, main: ServiceMain, alive: bo
             pass
         except Exception:
             node.log.error("failed", exc_info=True)
-            code = 1
+            code = 1  # the service itself failed (its log says how): not one of the CLI's statuses
         waiter.cancel()
         await node.drain()
     finally:

@@ -1,4 +1,10 @@
-"""Zenoh session configuration from the command-line flags every armhand command takes."""
+"""Zenoh session configuration from the command-line flags every armhand command takes.
+
+Every process (commands and services) builds its Zenoh config here. Where it starts from:
+--zenoh-config FILE (`-`: the json5 on standard input), else the file named by the
+environment variable ZENOH_CONFIG (zenoh's own convention, `zenoh.Config.from_env()`), else
+zenoh's defaults. The flags (--connect, --listen, --zenoh-mode, --no-multicast-scouting) are
+applied on top of whichever it is: a flag wins over the file."""
 
 from __future__ import annotations
 
@@ -11,9 +17,12 @@ from typing import Any
 
 import zenoh
 
+from armhand.runtime.file_arguments import is_stdin, read_stdin
 from armhand.runtime.identity import ENV as IDENTITY_ENV
 from armhand.runtime.identity import config_is_secured, resolve
 from armhand.schemas import DEFAULT_PREFIX, KeySpace
+
+CONFIG_ENV = "ZENOH_CONFIG"  # zenoh.Config.DEFAULT_CONFIG_PATH_ENV: the variable from_env() and zenoh's tools read
 
 
 def add_arguments(parser: argparse.ArgumentParser, *, with_defaults: bool = True) -> None:
@@ -34,14 +43,16 @@ def add_arguments(parser: argparse.ArgumentParser, *, with_defaults: bool = True
     group.add_argument("--no-multicast-scouting", action="store_true", default=default(False),
                        help="do not discover peers by UDP multicast (use with --connect/--listen)")
     group.add_argument("--zenoh-config", type=Path, metavar="FILE", default=default(None),
-                       help="Zenoh json5 config file; the flags above are applied on top of it")
+                       help=f"Zenoh json5 config file, - for standard input (default: env {CONFIG_ENV}, else "
+                            "zenoh's defaults); the flags above are applied on top of it")
     group.add_argument("--zenoh-mode", choices=("peer", "client", "router"), default=default(None),
                        help="Zenoh mode (default: the config file's, else peer)")
     group.add_argument("--identity", metavar="NAME", default=default(os.environ.get(IDENTITY_ENV) or None),
                        help="act under this identity: commands go to P/<device>/cmd/as/NAME and lease tokens to "
                             "P/lease/NAME/<id> (default: env ARMHAND_IDENTITY, else the user name or certificate "
                             "CN of the Zenoh config; none: anonymous). The router's ACL decides whether it is yours")
-    parser.add_argument("--config", type=Path, metavar="FILE", default=default(None), help="TOML service settings")
+    parser.add_argument("--config", type=Path, metavar="FILE", default=default(None),
+                        help="TOML service settings (- for standard input)")
     parser.add_argument("--log-level", choices=("debug", "info", "warning", "error"), default=default("info"),
                         help="log level (default info)")
 
@@ -54,7 +65,7 @@ def build_config(
     config_file: Path | None = None,
     mode: str | None = None,
 ) -> zenoh.Config:
-    config = zenoh.Config.from_file(str(config_file)) if config_file else zenoh.Config()
+    config = base_config(config_file)
     if mode:
         config.insert_json5("mode", json.dumps(mode))
     if connect:
@@ -64,6 +75,18 @@ def build_config(
     if not multicast_scouting:
         config.insert_json5("scouting/multicast/enabled", "false")
     return config
+
+
+def base_config(config_file: Path | str | None) -> zenoh.Config:
+    """The config the flags are applied to: the file (`-`: standard input), else the one
+    ZENOH_CONFIG names, else zenoh's defaults."""
+    if is_stdin(config_file):
+        return zenoh.Config.from_json5(read_stdin())
+    if config_file:
+        return zenoh.Config.from_file(str(config_file))
+    if os.environ.get(CONFIG_ENV):
+        return zenoh.Config.from_env()
+    return zenoh.Config()
 
 
 def config_from_args(args: argparse.Namespace) -> zenoh.Config:
@@ -81,11 +104,14 @@ def keys_from_args(args: argparse.Namespace) -> KeySpace:
 
 
 def settings_from_args(args: argparse.Namespace, section: str) -> dict[str, Any]:
-    """The `[section]` table of the --config TOML file (empty when there is none)."""
+    """The `[section]` table of the --config TOML file, `-` standard input (empty when there is none)."""
     if not getattr(args, "config", None):
         return {}
-    with open(args.config, "rb") as f:
-        document = tomllib.load(f)
+    if is_stdin(args.config):
+        document = tomllib.loads(read_stdin())
+    else:
+        with open(args.config, "rb") as f:
+            document = tomllib.load(f)
     table = document.get(section, {})
     if not isinstance(table, dict):
         raise ValueError(f"{args.config}: [{section}] must be a table")

@@ -14,6 +14,8 @@ import sys
 import time
 from collections.abc import Callable
 
+from armhand.runtime import exit_codes
+
 HELP = "benchmarks (kin, arm, hand, stop, coord, monitor, start, rest, load)"
 DESCRIPTION = """Run benchmarks on this machine and print their tables.
 
@@ -41,7 +43,9 @@ DESCRIPTION = """Run benchmarks on this machine and print their tables.
         and M commanding clients: state delivery, event seq gaps, command latency, RSS of
         every process (60 s when asked for alone, 10 s within the whole report)
 
-Speed claims in the README come from these tables, with the machine they ran on."""
+Speed claims in the README come from these tables, with the machine they ran on.
+
+Exit status: 0 every part measured, 1 a part failed (the others still run), 2 an unknown part."""
 
 # part -> [(title, module, run function, format function)]
 PARTS: dict[str, list[tuple[str, str, str, str]]] = {
@@ -121,7 +125,7 @@ def run(args: argparse.Namespace) -> int:
     unknown = [p for p in args.parts if p not in PARTS]
     if unknown:
         print(f"armhand bench: unknown part {', '.join(unknown)}; choose from {', '.join(PARTS)}", file=sys.stderr)
-        return 2
+        return exit_codes.USAGE
     machine, load_average = describe_machine(), describe_load()
     started = time.strftime("%Y-%m-%d %H:%M:%S %Z")
     report: dict = {"machine": machine, "load_average_at_start": load_average, "started": started, "results": {}}
@@ -143,7 +147,7 @@ def run(args: argparse.Namespace) -> int:
             try:
                 rows = measure(**options)
             except Exception as error:  # one broken part must not hide the others
-                code = 1
+                code = exit_codes.REFUSED
                 report["results"][title] = {"error": f"{type(error).__name__}: {error}"}
                 if not args.json:
                     print(f"failed: {type(error).__name__}: {error}\n")

@@ -23,6 +23,7 @@ subcommand per op of the arm's contract (`armhand arm OP --help` explains one).
   armhand arm mvj 0 30 100 0 45 0                  joint move (or a J variable)
   armhand arm mov 300 0 400 180 0 180 --flag 7 --mode wait
   armhand arm mov P1                               (also P1*P3, 16 numbers for a 4x4)
+  armhand arm mov 300 0 400 180 0 180 --prefix lab2 --json
   armhand arm mvs P1 --mode now
   armhand arm mvt 0 0 50 0 0 0 --straight          relative to the tool frame
   armhand arm mvc P1 P2 P3                         (also mvr, mvr2, mvr3; a pose in quotes:
@@ -32,8 +33,10 @@ subcommand per op of the arm's contract (`armhand arm OP --help` explains one).
   armhand arm state                                the latest published ArmState
 
 A move without --mode is refused (busy) while the arm moves; --mode now stops the running
-move first, --mode wait queues after it. Exit status: 0 done, 1 refused (the reason on
-stderr), 2 bad arguments, 3 no arm server reachable."""
+move first, --mode wait queues after it. Options go before or after the op.
+
+Exit status: 0 done, 1 refused (the reason on stderr), 2 bad arguments, 3 no arm server
+reachable or not allowed (`forbidden`), 4 no reply in time."""
 
 FL1_NAMES = ("LBF", "LBN", "LAF", "LAN", "RBF", "RBN", "RAF", "RAN")
 

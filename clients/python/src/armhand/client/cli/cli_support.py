@@ -1,8 +1,9 @@
 """What the one-shot commands (`armhand arm|hand|kin ...`) share: opening the client from
 the common flags, running one request, and printing refusals the same way.
 
-Exit codes: 0 done, 1 refused (the reason on stderr), 2 unusable settings (e.g. the identity),
-3 the service is not reachable."""
+Exit codes (`exit_codes`, as for every command): 0 done, 1 refused (the reason on stderr), 2
+unusable settings (the Zenoh config, the identity), 3 the service is not reachable or refused
+`forbidden` (not allowed), 4 the service did not answer in time."""
 
 from __future__ import annotations
 
@@ -13,13 +14,19 @@ import sys
 from collections.abc import Awaitable, Callable
 from typing import Any
 
+import zenoh
+
 from armhand.client.cell import Cell
+from armhand.client.cli import exit_codes
 from armhand.client.connection import open_node
 from armhand.runtime import NoService, Refused, RequestTimeout, logs
+from armhand.runtime.zenoh_config import config_from_args
 
-EXIT_REFUSED = 1
-EXIT_NO_SERVICE = 3
-EXIT_USAGE = 2
+# The names the command modules import; the values are `exit_codes`'.
+EXIT_REFUSED = exit_codes.REFUSED
+EXIT_NO_SERVICE = exit_codes.UNAVAILABLE
+EXIT_USAGE = exit_codes.USAGE
+EXIT_TIMEOUT = exit_codes.TIMEOUT
 
 
 async def open_cell(args: argparse.Namespace, name: str = "cli") -> Cell:
@@ -37,27 +44,41 @@ def run_with_cell(args: argparse.Namespace, action: Callable[[Cell], Awaitable[A
 
     async def main() -> int:
         try:
+            config_from_args(args)
+        except (zenoh.ZError, OSError, ValueError) as error:
+            print(f"armhand: the Zenoh config does not load: {_without_source(error)}", file=sys.stderr)
+            return EXIT_USAGE
+        try:
             cell = await open_cell(args)
         except ValueError as error:  # an identity (flag, env or certificate CN) that is not one key chunk
             print(f"armhand: {error}", file=sys.stderr)
             return EXIT_USAGE
+        except zenoh.ZError as error:  # e.g. client mode and no router answers at --connect
+            print(f"armhand: cannot open a Zenoh session: {_without_source(error)} (is the router at --connect "
+                  "running, and is this the right endpoint?)", file=sys.stderr)
+            return EXIT_NO_SERVICE
         try:
             result = await action(cell)
             return int(result or 0)
         except Refused as error:
             print(f"refused ({error.code}): {error.message}", file=sys.stderr)
-            return EXIT_REFUSED
+            return exit_codes.for_refusal(error.code)
         except NoService:
             print(f"no {service} service answers under prefix {args.prefix!r}; start it (`armhand serve {service}`) "
-                  "or point --connect at its machine", file=sys.stderr)
+                  "or point --connect at its machine (or the router's access control does not let you reach it)",
+                  file=sys.stderr)
             return EXIT_NO_SERVICE
         except RequestTimeout as error:
             print(f"timeout: {error}", file=sys.stderr)
-            return EXIT_REFUSED
+            return EXIT_TIMEOUT
         finally:
             cell.close()
 
     return asyncio.run(main())
+
+
+def _without_source(error: Exception) -> str:
+    return str(error).split("  at ", 1)[0]  # Zenoh appends the Rust source location
 
 
 def numbers(text: str) -> float:

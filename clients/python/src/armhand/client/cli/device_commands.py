@@ -6,9 +6,10 @@ docstring and the fields' descriptions, its reply wait from the command itself
 subcommand with no edit here or in the device's command module.
 
 Besides the ops, `state` prints the latest state the device server published. `--json` and
-`--timeout` may come before or after the op. Exit status: 0 done, 1 refused (the reason on
-stderr), 2 bad arguments (also what the contract refuses before anything is sent), 3 no
-server reachable."""
+`--timeout`, like every option, may come before or after the op (`grammar`). Exit status
+(`exit_codes`): 0 done, 1 refused (the reason on stderr), 2 bad arguments (also what the
+contract refuses before anything is sent), 3 no server reachable or not allowed
+(`forbidden`), 4 no reply in time."""
 
 from __future__ import annotations
 
@@ -22,6 +23,7 @@ from typing import Any
 
 import msgspec
 
+from armhand.client.cli import exit_codes
 from armhand.client.cli.cli_support import fmt, run_with_cell
 from armhand.client.cli.field_arguments import UNSET, FieldArgument, field_arguments
 from armhand.client.cli.words import BadArguments
@@ -100,7 +102,6 @@ class DeviceCli:
         if "state" not in self.commands.by_op:
             p = sub.add_parser("state", help=f"the latest published {self.commands.device} state")
             p.set_defaults(subcommand=None)
-            _after_the_op(p, timeout=True)
 
     def _add_op(self, sub: Any, spelling: str, subcommand: Subcommand, alias_of: str | None) -> None:
         command = subcommand.command
@@ -111,7 +112,6 @@ class DeviceCli:
         for argument in subcommand.arguments:
             argument.add_to(p)
         p.set_defaults(subcommand=subcommand)
-        _after_the_op(p, timeout=not any("--timeout" in a.flags for a in subcommand.arguments))
 
     def run(self, args: argparse.Namespace) -> int:
         device = self.commands.device
@@ -123,13 +123,13 @@ class DeviceCli:
             checked(command, self.commands.union, ops=self.commands.ops)  # a refusal here is a bad argument
         except (BadArguments, BadRequest) as error:
             print(f"armhand {device} {args.op}: {error}", file=sys.stderr)
-            return 2
+            return exit_codes.USAGE
 
         async def action(cell: Any) -> int:
             # No --timeout: the client waits what the command asks for (`reply_timeout_s()`).
             reply = await getattr(cell, device).send(command, timeout=args.timeout)
             self.show(typed(reply, command.reply), args.json)
-            return 0
+            return exit_codes.OK
 
         return run_with_cell(args, action, device)
 
@@ -143,12 +143,12 @@ class DeviceCli:
             except TimeoutError:
                 print(f"no {device} state arrived within {wait:g} s; is `armhand serve {device}` running under "
                       "this --prefix?", file=sys.stderr)
-                return 3
+                return exit_codes.UNAVAILABLE
             if args.json:
                 print(json.dumps(plain(state), indent=2))
             else:
                 self.print_state(plain(state))
-            return 0
+            return exit_codes.OK
 
         return run_with_cell(args, action, device)
 
@@ -161,15 +161,6 @@ class DeviceCli:
                 self.formatters[kind](reply)
                 return
         print_fields(reply)
-
-
-def _after_the_op(parser: argparse.ArgumentParser, *, timeout: bool) -> None:
-    """--json and --timeout after the op too (`armhand arm get-state --json`); SUPPRESS keeps
-    one given before the op."""
-    parser.add_argument("--json", action="store_true", default=argparse.SUPPRESS, help="print the reply as JSON")
-    if timeout:
-        parser.add_argument("--timeout", type=float, default=argparse.SUPPRESS,
-                            help="seconds to wait for the reply")
 
 
 def typed(reply: Any, kind: type) -> Any:

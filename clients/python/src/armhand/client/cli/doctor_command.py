@@ -8,8 +8,10 @@ from __future__ import annotations
 import argparse
 import asyncio
 import getpass
+import os
 import socket
 import tomllib
+from pathlib import Path
 from typing import Any
 
 import zenoh
@@ -21,7 +23,8 @@ from armhand.client.doctor.permissions import check_zenoh_files
 from armhand.client.doctor.ports import gather
 from armhand.client.doctor.serial_check import check_ports, which_is_which
 from armhand.runtime import Node, logs
-from armhand.runtime.zenoh_config import config_from_args, keys_from_args, settings_from_args
+from armhand.runtime.file_arguments import is_stdin
+from armhand.runtime.zenoh_config import CONFIG_ENV, config_from_args, keys_from_args, settings_from_args
 
 HELP = "find the SSC-32 and CR1 ports; check Zenoh, services, clocks, permissions"
 DESCRIPTION = """Check what the cell needs, and say what is wrong and how to fix it.
@@ -49,8 +52,8 @@ certificates not writable by others; the serial ports are readable and writable.
   armhand doctor --serial-only --port /tmp/cr1 --port /tmp/ssc32 --no-list
   armhand doctor --config /etc/armhand/services.toml --zenoh-config /etc/armhand/zenoh-arm.json5
 
-Exit status 0 when nothing is wrong, 1 when the report has a problem. --json prints the
-same report as JSON."""
+Exit status 0 when nothing is wrong, 1 when the report has a problem, 2 bad arguments.
+--json prints the same report as JSON."""
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -122,5 +125,16 @@ async def diagnose(args: argparse.Namespace) -> Report:
         port_findings = await serial
     report.extend(port_findings)
     report.add_finding(which_is_which(port_findings, connected))
-    report.extend(check_zenoh_files(args.zenoh_config))
+    report.extend(check_zenoh_files(_zenoh_file(args)))
     return report
+
+
+def _zenoh_file(args: argparse.Namespace) -> Path | None:
+    """The Zenoh config file the session used (--zenoh-config, else env ZENOH_CONFIG); None for
+    standard input, which has no permissions to check."""
+    if is_stdin(args.zenoh_config):
+        return None
+    if args.zenoh_config:
+        return Path(args.zenoh_config)
+    named = os.environ.get(CONFIG_ENV)
+    return Path(named) if named else None

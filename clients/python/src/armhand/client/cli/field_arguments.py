@@ -14,7 +14,8 @@ the schema gets its arguments with no edit here:
   list of numbers                the numbers (a fixed length is checked)
   list of targets                one word per target ("300 0 400 180 0 180", or with commas)
   matrix (list of rows)          rows x columns numbers row by row, or a JSON/TOML file that
-                                 holds the field; `nan` is "no value" where the field allows it
+                                 holds the field (- reads it from standard input); `nan` is
+                                 "no value" where the field allows it
   map                            KEY=VALUE words
   anything else                  one JSON word
 
@@ -269,7 +270,8 @@ def _words(t: Any, name: str) -> tuple[Any, Callable[[Any], Any], str] | None:
             shape = (fixed, columns) if fixed and columns else None
             layout = f"{shape[0]}x{shape[1]} " if shape else ""
             return ("+", lambda words: matrix(words, shape, name, cells.nullable),
-                    f"a {layout}matrix: its numbers row by row, or a JSON/TOML file holding {name!r}"
+                    f"a {layout}matrix: its numbers row by row, or a JSON/TOML file holding {name!r} "
+                    "(- for standard input)"
                     + ("; nan leaves a value out" if cells.nullable else ""))
     if isinstance(t, mi.DictType):
         key, value = _unwrap(t.key_type).type, _unwrap(t.value_type).type

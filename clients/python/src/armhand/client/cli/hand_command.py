@@ -16,6 +16,7 @@ of the hand's contract (`armhand hand OP --help` explains one).
 
   armhand hand move 0 0 0 0 0  30 30 30 30 -20  40 40 40 40 20  30 30 30 30 20 --ms 800
   armhand hand move grasp.toml --clamp          (a file with q = [[...], ...], 4x5)
+  armhand hand move - < grasp.toml              (the file on standard input)
   armhand hand pulses 15=1500 14=1600 --ms 500   (raw pulses by channel, calibration work;
                                                   the same as move-pulses)
   armhand hand stop | wait-stop | get-state | limits
@@ -24,8 +25,8 @@ of the hand's contract (`armhand hand OP --help` explains one).
 The joint matrix is 4x5: rows q1..q4, columns fingers 1..5 (index, middle, ring, little,
 thumb), degrees, given row by row; `nan` leaves that joint where it is. Out-of-range joints
 are refused (the message names finger, joint, angle and usable range) unless --clamp.
-Exit status: 0 done, 1 refused (the reason on stderr), 2 bad arguments, 3 no hand server
-reachable."""
+Options go before or after the op. Exit status: 0 done, 1 refused (the reason on stderr),
+2 bad arguments, 3 no hand server reachable or not allowed (`forbidden`), 4 no reply in time."""
 
 GRID = "(rows q1..q4, columns fingers 1..5)"
 

@@ -9,7 +9,8 @@ import sys
 from pathlib import Path
 
 from armhand.client.cell import Cell
-from armhand.client.cli.cli_support import EXIT_REFUSED, EXIT_USAGE, run_with_cell
+from armhand.client.cli import exit_codes
+from armhand.client.cli.cli_support import run_with_cell
 from armhand.client.cli.jog_session import JOINT_STEPS_DEG, SPEEDS, TOOL_STEPS_MM, JogSession, JogSettings
 from armhand.client.lease import lease
 from armhand.runtime import NoService, Refused, RequestTimeout
@@ -33,7 +34,7 @@ else holds the lease, it says who and exits. Every jog is checked by the arm ser
 any move; a refusal is shown and nothing moves.
 
 Exit status: 0 done, 1 refused, 2 bad arguments or not a terminal, 3 no arm server
-reachable."""
+reachable, or the motion lease is someone else's (not allowed), 4 no reply in time."""
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -57,20 +58,20 @@ def run(args: argparse.Namespace) -> int:
         cell_file = args.cell or _cell_from_config(args)
     except (OSError, ValueError) as error:
         print(f"armhand arm jog: {error}", file=sys.stderr)
-        return EXIT_USAGE
+        return exit_codes.USAGE
     if cell_file is not None and not cell_file.is_file():
         print(f"armhand arm jog: no cell file {cell_file}", file=sys.stderr)
-        return EXIT_USAGE
+        return exit_codes.USAGE
     if not sys.stdin.isatty():
         print("armhand arm jog is interactive: run it in a terminal", file=sys.stderr)
-        return EXIT_USAGE
+        return exit_codes.USAGE
     # Log lines would land in the middle of the screen: only warnings and errors go out.
     args.log_level = "error" if getattr(args, "log_level", None) == "error" else "warning"
     try:
         return run_with_cell(args, lambda cell: _jog(args, cell, cell_file), "arm")
     except KeyboardInterrupt:  # the lease was given back and the terminal restored on the way out
         print("\ninterrupted", file=sys.stderr)
-        return 130
+        return exit_codes.INTERRUPTED
 
 
 def _cell_from_config(args: argparse.Namespace) -> Path | None:
@@ -86,7 +87,7 @@ async def _jog(args: argparse.Namespace, cell: Cell, cell_file: Path | None) -> 
     if missing:
         print(f"refused: the jog moves nothing without the arm's operation right and servo power; turn on "
               f"{' and '.join(missing)}", file=sys.stderr)
-        return EXIT_REFUSED
+        return exit_codes.REFUSED
     try:
         async with lease(cell, f"jog-{cell.node.run_id}", devices=("arm",)):
             await _session(args, cell, cell_file)
@@ -94,10 +95,10 @@ async def _jog(args: argparse.Namespace, cell: Cell, cell_file: Path | None) -> 
         print(f"refused ({error.code}): {error.message}. The jog moves the arm only while it holds the arm's "
               "motion lease: wait until that holder is done (a coordinator run ends, another tool exits), then "
               "run it again", file=sys.stderr)
-        return EXIT_REFUSED
+        return exit_codes.for_refusal(error.code)
     except NotATerminal as error:
         print(f"armhand arm jog: {error}", file=sys.stderr)
-        return EXIT_USAGE
+        return exit_codes.USAGE
     return 0
 
 

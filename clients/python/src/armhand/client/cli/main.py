@@ -1,4 +1,10 @@
-"""The `armhand` command line: one entry point, subcommands from the registry."""
+"""The `armhand` command line: one entry point, subcommands from the registry, one grammar
+(`grammar`) and one set of exit statuses (`exit_codes`) for all of them.
+
+Help is asked for with --help (or -h, or `armhand help [COMMAND]`), and also by naming a group of
+commands without choosing one (`armhand`, `armhand sim`, `armhand arm`), as `ros2 topic`
+does: it goes to stdout with exit 0. Anything else that does not parse is a usage error:
+stderr, exit 2."""
 
 from __future__ import annotations
 
@@ -6,8 +12,12 @@ import argparse
 import importlib
 import sys
 
+from armhand.client.cli import exit_codes
+from armhand.client.cli.grammar import Parser, finish, has_subcommands, sub_parsers
 from armhand.client.cli.registry import COMMANDS, Command, find, groups
 from armhand.runtime import zenoh_config
+
+HELP_WORDS = ("-h", "--help", "help")
 
 
 def _listing(prefix: tuple[str, ...] = ()) -> str:
@@ -29,53 +39,77 @@ def _usage(prefix: tuple[str, ...] = ()) -> str:
         "Every command takes --prefix, --connect, --listen, --no-multicast-scouting, --zenoh-config,\n"
         "--zenoh-mode, --identity (who you are to a secured lab router; default: the user name or\n"
         f"certificate CN of --zenoh-config), --config and --log-level. `{head} COMMAND --help`\n"
-        "explains one command.\n"
+        "explains one command. Options may come anywhere: before or after a subcommand and its\n"
+        "arguments. A file argument given as - is read from standard input. Without\n"
+        f"--zenoh-config, the file in the environment variable {zenoh_config.CONFIG_ENV} is the Zenoh config;\n"
+        "the flags apply on top of either.\n\n"
+        f"exit status (the same for every command):\n{exit_codes.summary()}\n"
     )
 
 
-def _parser(command: Command, module) -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
-        prog=f"armhand {command.name}",
-        description=getattr(module, "DESCRIPTION", None) or module.HELP,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-    )
+def build_parser(command: Command, module) -> argparse.ArgumentParser:
+    """The parser of `command` (its module imported), under the grammar: what `main` parses with."""
+    parser = Parser(prog=f"armhand {command.name}", description=getattr(module, "DESCRIPTION", None) or module.HELP)
     module.add_arguments(parser)
     zenoh_config.add_arguments(parser)
-    for action in parser._actions:  # argparse has no public walk over sub-parsers
-        if isinstance(action, argparse._SubParsersAction):
-            for sub in action.choices.values():
-                zenoh_config.add_arguments(sub, with_defaults=False)
+    n = len(command.words)
+    related = [c for c in COMMANDS if len(c.words) > n and c.words[:n] == command.words]
+    if related:  # `armhand arm jog` is a command of its own, not an op of `armhand arm`
+        width = max(len(c.name) for c in related)
+        parser.epilog = "further commands:\n" + "\n".join(f"  armhand {c.name:<{width}}  {c.help}" for c in related)
+    for sub in sub_parsers(parser):  # in their argument group; `finish` shares the command's other options
+        zenoh_config.add_arguments(sub, with_defaults=False)
+    finish(parser)
     return parser
+
+
+def _group(argv: list[str]) -> int:
+    """`armhand sim ...` where no command of the group was named."""
+    rest = argv[1:]
+    if not rest or rest[0] in HELP_WORDS:
+        print(_usage((argv[0],)))
+        return exit_codes.OK
+    print(f"armhand: unknown command {' '.join(argv[:2])!r}\n\n{_usage((argv[0],))}", file=sys.stderr)
+    return exit_codes.USAGE
 
 
 def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
-    if not argv or argv[0] in ("-h", "--help", "help"):
+    if len(argv) > 1 and argv[0] == "help":  # `armhand help arm mov` is `armhand arm mov --help`
+        return main([*argv[1:], "--help"])
+    if not argv or argv[0] in HELP_WORDS:
         print(_usage())
-        return 0
+        return exit_codes.OK
     command, used = find(argv)
     if command is None:
         if argv[0] in groups():
-            print(_usage((argv[0],)), file=sys.stdout if len(argv) == 1 else sys.stderr)
-            return 0 if len(argv) > 1 and argv[1] in ("-h", "--help") else 2
+            return _group(argv)
         print(f"armhand: unknown command {argv[0]!r}\n\n{_usage()}", file=sys.stderr)
-        return 2
+        return exit_codes.USAGE
     if not command.available():
         print(command.missing(), file=sys.stderr)
-        return 2
+        return exit_codes.USAGE
     try:
         module = importlib.import_module(command.module)
     except ImportError as error:  # a dependency of the command's distribution is absent here
         print(f"{command.missing()} ({error})", file=sys.stderr)
-        return 2
-    args = _parser(command, module).parse_args(argv[used:])
+        return exit_codes.USAGE
+    parser = build_parser(command, module)
+    words = argv[used:]
+    if not words and has_subcommands(parser):  # `armhand arm`: what can it do?
+        parser.print_help()
+        return exit_codes.OK
+    try:
+        args = parser.parse(words)
+    except SystemExit as stop:  # argparse: 0 after --help, 2 after a usage error (already printed)
+        return stop.code if isinstance(stop.code, int) else exit_codes.USAGE
     try:
         return int(module.run(args) or 0)
     except KeyboardInterrupt:
-        return 130
+        return exit_codes.INTERRUPTED
     except BrokenPipeError:  # `armhand ... | head`: the reader left, nothing more to say
         sys.stderr.close()
-        return 0
+        return exit_codes.OK
 
 
 if __name__ == "__main__":

@@ -70,6 +70,11 @@ COMMANDS: tuple[Command, ...] = (
     Command(("router",), "armhand.client.cli.router_command", "run a Zenoh router from a json5 config", "armhand-client"),
     Command(("bench",), "armhand.tools.bench.command", "benchmarks (kin, arm, hand, coord, monitor, load)", "armhand-tools"),
     Command(("calibrate", "arm-timing"), "armhand.arm.calibrate_timing_command", "fit the arm's motion timing on the controller; write a timing overlay", "armhand-arm"),
+    Command(("echo",), "armhand.client.cli.echo_command", "print the messages on a key expression, decoded (JSON lines or a table)", "armhand-client"),
+    Command(("hz",), "armhand.client.cli.hz_command", "rate, gaps and age of the messages on a key expression", "armhand-client"),
+    Command(("list",), "armhand.client.cli.list_command", "services alive, their keys, routers and sessions", "armhand-client"),
+    Command(("replay",), "armhand.client.recordings.replay_command", "publish a recording's states, events and detections again on Zenoh", MONITOR, MONITOR_NEEDS),
+    Command(("export",), "armhand.client.recordings.export_command", "convert a recording to a ROS 2 bag (MCAP)", MONITOR, MONITOR_NEEDS),
     Command(("schema",), "armhand.client.cli.schema_command", "export the wire contract as JSON Schema files", "armhand-client"),
 )
 

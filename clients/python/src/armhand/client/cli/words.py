@@ -1,16 +1,17 @@
 """Command-line words into the values of command fields: targets, numbers, matrices (or the
-file holding one), KEY=VALUE maps and JSON. Each failure is a BadArguments saying what would
-have been accepted."""
+file holding one; `-` reads it from standard input), KEY=VALUE maps and JSON. Each failure is
+a BadArguments saying what would have been accepted."""
 
 from __future__ import annotations
 
 import argparse
 import json
 import math
-import tomllib
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
+
+from armhand.runtime.file_arguments import is_stdin, load_document, name_of
 
 
 class BadArguments(ValueError):
@@ -60,10 +61,10 @@ def number_list(words: list[str], fixed: int | None, name: str) -> list[float]:
 
 
 def matrix(words: list[str], shape: tuple[int, int] | None, name: str, nullable: bool) -> list[list[Any]]:
-    if len(words) == 1 and Path(words[0]).is_file():
-        rows = _document(Path(words[0])).get(name)
+    if len(words) == 1 and (is_stdin(words[0]) or Path(words[0]).is_file()):
+        rows = _document(words[0]).get(name)
         if not isinstance(rows, list):
-            raise BadArguments(f"{words[0]}: no {name!r} matrix in the file")
+            raise BadArguments(f"{name_of(words[0])}: no {name!r} matrix in the file")
     elif len(words) == 1 and not _is_numeric_word(words[0]):
         raise BadArguments(f"{name}: {words[0]}: no such file")
     else:
@@ -88,14 +89,15 @@ def _is_numeric_word(word: str) -> bool:
     return True
 
 
-def _document(path: Path) -> dict[str, Any]:
+def _document(path: str) -> dict[str, Any]:
     try:
-        text = path.read_text()
-        document = tomllib.loads(text) if path.suffix == ".toml" else json.loads(text)
-    except (OSError, ValueError) as error:
-        raise BadArguments(f"{path}: {error}") from None
+        document = load_document(path)
+    except OSError as error:
+        raise BadArguments(f"{name_of(path)}: {error}") from None
+    except ValueError as error:  # it names the file
+        raise BadArguments(str(error)) from None
     if not isinstance(document, dict):
-        raise BadArguments(f"{path}: expected a table (TOML) or an object (JSON)")
+        raise BadArguments(f"{name_of(path)}: expected a table (TOML) or an object (JSON)")
     return document
 
 
