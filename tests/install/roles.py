@@ -52,15 +52,16 @@ ROLES: dict[str, tuple[str, ...]] = {
 }
 
 # The `armhand` subcommands each role runs; every one must be there after its install.
-_CLIENT = ("arm", "arm jog", "hand", "coord", "kin", "state", "doctor", "router", "schema")
+_CLIENT = ("arm", "arm jog", "hand", "coord", "kin", "state", "echo", "hz", "list", "doctor", "router", "schema")
 ROLE_COMMANDS: dict[str, tuple[str, ...]] = {
     "arm-pc": ("serve arm", "serve kin", "serve coord", "sim cr1", "calibrate arm-timing", *_CLIENT),
     "hand-pc": ("serve hand", "sim ssc32", "hand calibrate", *_CLIENT),
     "vision-pc": ("sim vision", *_CLIENT),
-    "logger-pc": ("record", "monitor", "urdf", *_CLIENT),
+    "logger-pc": ("record", "monitor", "urdf", "replay", "export", *_CLIENT),
     "operator": _CLIENT,
     "one-machine": ("demo", "up", "sim cr1", "sim ssc32", "sim vision", "serve arm", "serve hand", "serve kin",
-                    "serve coord", "monitor", "record", "urdf", "calibrate arm-timing", "hand calibrate", *_CLIENT),
+                    "serve coord", "monitor", "record", "urdf", "replay", "export", "calibrate arm-timing",
+                    "hand calibrate", *_CLIENT),
 }
 
 BUILD_TIMEOUT_S = 900.0

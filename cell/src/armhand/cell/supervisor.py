@@ -13,6 +13,7 @@ import signal
 import socket
 import sys
 import tempfile
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -80,6 +81,8 @@ class Supervisor:
 
     async def start_router(self) -> Node:
         config = build_config(listen=[self.endpoint], multicast_scouting=False, mode="router")
+        # Readable, as deploy/router.json5 has it: `armhand list` shows the sessions and their keys.
+        config.insert_json5("adminspace", '{"enabled": true, "permissions": {"read": true, "write": false}}')
         self.router = await Node.open(config, KeySpace(self.prefix), "router")
         return self.router
 
@@ -187,10 +190,13 @@ class Supervisor:
 
 
 async def start_simulated_cell(
-    supervisor: Supervisor, *, with_vision: bool = False, router_process: bool = False
+    supervisor: Supervisor, *, with_vision: bool = False, router_process: bool = False,
+    also: Sequence[tuple[str, Sequence[str]]] = (),
 ) -> None:
     """Both simulators on ptys, then every service, then wait for their liveliness.
-    `router_process`: the router runs as its own process instead of in the supervisor's."""
+    `router_process`: the router runs as its own process instead of in the supervisor's.
+    `also`: more (name, armhand arguments) started with the others, each waited for by its
+    liveliness token under that name (a monitor: the cell's first move is then recorded)."""
     cr1 = str(supervisor.workdir / "cr1")
     ssc32 = str(supervisor.workdir / "ssc32")
     await (supervisor.start_router_process() if router_process else supervisor.start_router())
@@ -208,5 +214,8 @@ async def start_simulated_cell(
     if with_vision:
         spawns.append(supervisor.spawn("vision", "sim", "vision"))
         services.append("vision-cam0")
+    for name, arguments in also:
+        spawns.append(supervisor.spawn(name, *arguments))
+        services.append(name)
     await asyncio.gather(*spawns)
     await supervisor.wait_alive(services)

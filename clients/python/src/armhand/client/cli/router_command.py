@@ -19,6 +19,7 @@ from pathlib import Path
 
 import zenoh
 
+from armhand.client.cli import exit_codes
 from armhand.runtime.zenoh_config import config_from_args
 
 HELP = "run a Zenoh router from a json5 config"
@@ -29,8 +30,14 @@ DESCRIPTION = """Run a Zenoh router until Ctrl-C / SIGTERM.
   armhand router --listen tcp/0.0.0.0:7447          (no file: router on the given endpoints)
 
 The mode is always router (a file saying otherwise is overridden, with a warning). --listen,
---connect and --no-multicast-scouting replace the file's values. Prints the endpoints it
-listens on (as the router's admin space reports them), then the hosts as they come and go.
+--connect and --no-multicast-scouting replace the file's values. Without a file (nor
+ZENOH_CONFIG) its admin space is readable (as in deploy/router.json5), so `armhand list`
+shows it and its sessions. Prints the endpoints it listens on (as the router's admin space
+reports them), then the hosts as they come and go.
+
+--json: JSON lines instead: {"zid", "mode": "router", "locators"} once listening, then
+{"event": "joined" | "left", "whatami", "zid"} per host, {"event": "ready"} and, at the
+end, {"event": "closed"}.
 
 With user/password authentication (transport/auth/usrpwd/dictionary_file) it refuses to
 start while the dictionary holds an empty or placeholder password (the template
@@ -39,10 +46,12 @@ deploy/security/users.txt ships "change-me-..." ones) or is readable by group or
 DEFAULT_LISTEN = "tcp/0.0.0.0:7447"
 # Placeholders of the shipped templates (deploy/security/users.txt, the usrpwd.json5 files).
 TEMPLATE_MARKERS = ("change-me", "changeme")
+READ_ONLY_ADMIN_SPACE = '{"enabled": true, "permissions": {"read": true, "write": false}}'
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--quiet", action="store_true", help="do not print hosts connecting and leaving")
+    parser.add_argument("--json", action="store_true", help="print JSON lines (start, hosts, end)")
 
 
 def _build(args: argparse.Namespace) -> zenoh.Config:
@@ -55,6 +64,9 @@ def _build(args: argparse.Namespace) -> zenoh.Config:
     config.insert_json5("mode", '"router"')
     if not json.loads(config.get_json("listen/endpoints") or "[]"):
         config.insert_json5("listen/endpoints", json.dumps([DEFAULT_LISTEN]))
+    if not args.zenoh_config and not os.environ.get(zenoh.Config.DEFAULT_CONFIG_PATH_ENV):
+        # A file (--zenoh-config or ZENOH_CONFIG) decides for itself; the deploy files enable it, read-only.
+        config.insert_json5("adminspace", READ_ONLY_ADMIN_SPACE)
     check_passwords(config)
     return config
 
@@ -113,7 +125,7 @@ def run(args: argparse.Namespace) -> int:
         config = _build(args)
     except (ValueError, zenoh.ZError) as error:
         print(f"armhand router: {error}", file=sys.stderr)
-        return 2
+        return exit_codes.USAGE
     stop = threading.Event()
     # Handlers go in before the session opens, so a SIGTERM during start-up still closes it.
     previous = {s: signal.signal(s, lambda *_: stop.set()) for s in (signal.SIGINT, signal.SIGTERM)}
@@ -121,31 +133,49 @@ def run(args: argparse.Namespace) -> int:
         session = zenoh.open(config)
     except zenoh.ZError as error:
         print(f"armhand router: cannot start: {error}", file=sys.stderr)
-        return 1
+        return exit_codes.REFUSED
     listener = None
+    as_json = args.json
     try:
-        print(f"router {session.info.zid()} listening on:", flush=True)
-        for locator in _locators(session, config):
-            print(f"  {locator}", flush=True)
+        locators = _locators(session, config)
+        if as_json:
+            _line({"zid": str(session.info.zid()), "mode": "router", "locators": locators})
+        else:
+            print(f"router {session.info.zid()} listening on:", flush=True)
+            for locator in locators:
+                print(f"  {locator}", flush=True)
         if not args.quiet:
             # A transport listener shows hosts joining and leaving (lease expiry included),
             # which is the first thing to look at when a host "cannot see the cell".
             def on_transport(event) -> None:
                 what = "joined" if event.kind == zenoh.SampleKind.PUT else "left"
-                print(f"{what}: {event.transport.whatami} {event.transport.zid}", flush=True)
+                if as_json:
+                    _line({"event": what, "whatami": str(event.transport.whatami), "zid": str(event.transport.zid)})
+                else:
+                    print(f"{what}: {event.transport.whatami} {event.transport.zid}", flush=True)
 
             listener = _transport_listener(session, on_transport)
-        print("ready (Ctrl-C stops)", flush=True)
+        if as_json:
+            _line({"event": "ready"})
+        else:
+            print("ready (Ctrl-C stops)", flush=True)
         while not stop.wait(0.5):
             pass
         if listener is not None:
             listener.undeclare()
-        return 0
+        return exit_codes.OK
     finally:
         session.close()
         for signum, handler in previous.items():
             signal.signal(signum, handler)
-        print("router closed", flush=True)
+        if as_json:
+            _line({"event": "closed"})
+        else:
+            print("router closed", flush=True)
+
+
+def _line(document: dict) -> None:
+    print(json.dumps(document), flush=True)
 
 
 def _transport_listener(session: zenoh.Session, callback):

@@ -9,15 +9,22 @@ import math
 import sys
 from typing import Any
 
-from armhand.runtime import Node, logs
-from armhand.runtime.zenoh_config import config_from_args, keys_from_args
+from armhand.client.cli import exit_codes
+from armhand.client.cli.watch_session import open_watching
+from armhand.client.key_messages import json_line
+from armhand.runtime import logs
+from armhand.runtime.zenoh_config import keys_from_args
 from armhand.schemas import decode_plain
 
 HELP = "print the cell's live state"
 DESCRIPTION = """Print which services are alive and the latest state each device publishes.
 
-Without --watch it prints one snapshot and exits (status 1 if a state did not arrive
-within --timeout). With --watch it prints every state message as it arrives."""
+Without --watch it prints one snapshot and exits (status 4 if a state did not arrive
+within --timeout). With --watch it prints every state message as it arrives.
+
+--json: the snapshot as one JSON object, {"alive": [services], "<device>": state or null};
+with --watch, JSON lines: first {"alive": [...]}, then {"device", "key", "message"} per
+state (NaN written as null)."""
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -25,6 +32,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--timeout", type=float, default=3.0, help="seconds to wait for each state (default %(default)s)"
     )
+    parser.add_argument("--json", action="store_true", help="print JSON (with --watch: JSON lines)")
     parser.add_argument("devices", nargs="*", metavar="DEVICE", help="arm, hand and/or coord (default: all three)")
 
 
@@ -37,9 +45,15 @@ async def _run(args: argparse.Namespace) -> int:
     unknown = sorted(set(args.devices) - {"arm", "hand", "coord"})
     if unknown:
         print(f"armhand state: unknown device {', '.join(unknown)}; choose from arm, hand, coord", file=sys.stderr)
-        return 2
-    node = await Node.open(config_from_args(args), keys_from_args(args), "state")
-    keys = node.keys
+        return exit_codes.USAGE
+    try:
+        keys = keys_from_args(args)
+    except ValueError as error:  # a prefix that is no key expression
+        print(f"armhand state: {error}", file=sys.stderr)
+        return exit_codes.USAGE
+    node = await open_watching(args, keys, "state")
+    if isinstance(node, int):
+        return node
     wanted = args.devices or ["arm", "hand", "coord"]
     topics = {"arm": keys.arm_state, "hand": keys.hand_state, "coord": keys.coord_state}
     latest: dict[str, dict[str, Any]] = {}
@@ -49,7 +63,9 @@ async def _run(args: argparse.Namespace) -> int:
         device = key.split("/")[-2]
         message = decode_plain(payload)
         if args.watch:
-            print(format_state(device, message), flush=True)
+            shown = json_line({"device": device, "key": key, "message": message}) if args.json \
+                else format_state(device, message)
+            print(shown, flush=True)
         latest[device] = message
         if all(d in latest for d in wanted):
             arrived.set()
@@ -58,18 +74,29 @@ async def _run(args: argparse.Namespace) -> int:
         for device in wanted:
             node.subscribe(topics[device], on_state)
         alive = await node.alive(keys.alive("*"))
-        print("alive: " + (", ".join(k.rsplit("/", 1)[-1] for k in alive) or "nothing"))
+        services = [k.rsplit("/", 1)[-1] for k in alive]
+        if args.json and args.watch:
+            print(json_line({"alive": services}), flush=True)
+        elif not args.json:
+            print("alive: " + (", ".join(services) or "nothing"), flush=True)
         if args.watch:
             await asyncio.Event().wait()
         with contextlib.suppress(TimeoutError):
-            await asyncio.wait_for(arrived.wait(), args.timeout)
-        for device in wanted:
-            print(
-                format_state(device, latest[device])
-                if device in latest
-                else f"{device}: no state within {args.timeout} s"
-            )
-        return 0 if all(d in latest for d in wanted) else 1
+            async with asyncio.timeout(args.timeout):
+                await arrived.wait()
+        missing = [d for d in wanted if d not in latest]
+        if args.json:
+            print(json_line({"alive": services, **{d: latest.get(d) for d in wanted}}))
+            for device in missing:
+                print(f"armhand state: {device}: no state within {args.timeout} s", file=sys.stderr)
+        else:
+            for device in wanted:
+                print(
+                    format_state(device, latest[device])
+                    if device in latest
+                    else f"{device}: no state within {args.timeout} s"
+                )
+        return exit_codes.TIMEOUT if missing else exit_codes.OK
     finally:
         node.close()
 
