@@ -22,7 +22,7 @@ import pytest
 ROOT = Path(__file__).resolve().parents[2]
 
 # Subpackages that only an extra's users import, and that extra.
-EXTRA_SUBPACKAGES = {"armhand.client.monitor": "monitor"}
+EXTRA_SUBPACKAGES = {"armhand.client.monitor": "monitor", "armhand.client.recordings": "monitor"}
 # Import names of packages the workspace need not have installed (the peers extra).
 KNOWN_NAMES = {"eaik": "eaik", "roboticstoolbox": "roboticstoolbox-python", "spatialmath": "spatialmath-python"}
 

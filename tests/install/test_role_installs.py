@@ -51,7 +51,8 @@ def venvs() -> dict[str, Path]:
 @pytest.mark.parametrize("role", list(roles.ROLES))
 def test_every_installed_module_imports(venvs, role):
     without_monitor = not any("[monitor]" in r for r in roles.ROLES[role]) and role != "one-machine"
-    found = _probe(venvs[role], "modules", *(["armhand.client.monitor"] if without_monitor else []))
+    found = _probe(venvs[role], "modules",
+                   *(["armhand.client.monitor", "armhand.client.recordings"] if without_monitor else []))
     assert set(found["distributions"]) == EXPECTED_DISTRIBUTIONS[role]
     assert all(Path(p).is_relative_to(venvs[role]) for p in found["path"]), found["path"]  # nothing of the workspace
     assert found["modules"], "no armhand module found"

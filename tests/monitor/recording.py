@@ -1,12 +1,12 @@
-"""Reading a monitor recording back with rerun.chunk.RrdReader, as a user's script would."""
+"""Reading a monitor recording back as rows (the product's own reader, on rerun.chunk.RrdReader)."""
 
 from __future__ import annotations
 
-from collections import defaultdict
 from pathlib import Path
 
 import numpy as np
-from rerun.chunk import RrdReader
+
+from armhand.client.recordings.rrd_rows import read_rrd
 
 
 class Recording:
@@ -14,19 +14,9 @@ class Recording:
 
     def __init__(self, path: Path) -> None:
         self.path = path
-        self.rows: dict[str, list[dict]] = defaultdict(list)
-        self.static: dict[str, list[dict]] = defaultdict(list)
-        for chunk in RrdReader(path).stream().to_chunks():
-            batch = chunk.to_record_batch()
-            columns = {}
-            for name in batch.schema.names:
-                column = batch.column(name)
-                if str(column.type).startswith("timestamp"):
-                    column = column.cast("int64")
-                columns[name] = column.to_pylist()
-            target = self.static if chunk.is_static else self.rows
-            for i in range(chunk.num_rows):
-                target[chunk.entity_path].append({name: values[i] for name, values in columns.items()})
+        rows = read_rrd(path)  # the product's own reader (replay and export use it)
+        self.rows: dict[str, list[dict]] = rows.rows
+        self.static: dict[str, list[dict]] = rows.static
 
     @property
     def entities(self) -> set[str]:

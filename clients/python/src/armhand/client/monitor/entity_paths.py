@@ -22,6 +22,8 @@ Plots (the devices' units, degrees, %, mm/s):
     /plots/hand/joints, /plots/hand/status, /plots/coord/step
 Text logs: /log/arm, /log/hand, /log/coord, /log/vision, /log/monitor
 Images: /cameras/<camera>/image
+Raw messages: /wire/<key below the prefix>, a row per message (payload: the msgpack bytes,
+    received: UNIX s) and its key (static); /wire itself: the prefix (static). No images.
 """
 
 from __future__ import annotations
@@ -55,6 +57,7 @@ COORD_STEP = "/plots/coord/step"
 LOG = "/log"
 MONITOR_LOG = "/log/monitor"
 IMAGES = "/cameras"
+WIRE = "/wire"
 
 WORLD_FRAME = "world"
 BASE_FRAME = "base_link"

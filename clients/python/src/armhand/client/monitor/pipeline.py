@@ -2,7 +2,11 @@
 it (messages per key, gaps by seq), and hands each kind to its logger as one batch.
 
 Decoding and Rerun calls happen here, never on the event loop or a Zenoh thread, so a
-slow viewer or a burst of work only grows the inbox; it never delays a subscription."""
+slow viewer or a burst of work only grows the inbox; it never delays a subscription.
+
+Besides the picture, every message but camera images is kept as it came off the wire
+(`WireLogger`), so a recording can be published again (`armhand replay`) or converted
+(`armhand export`) from the very bytes the cell sent."""
 
 from __future__ import annotations
 
@@ -12,7 +16,10 @@ import time
 from typing import Any
 
 import msgspec
+import numpy as np
+import rerun as rr
 
+from armhand.client.monitor import entity_paths as paths
 from armhand.client.monitor import inbox as kinds
 from armhand.client.monitor.event_logging import EventLogger
 from armhand.client.monitor.inbox import Inbox, Sample
@@ -48,6 +55,42 @@ def well_formed(kind: str, message: Any) -> bool:
     return True
 
 
+class WireLogger:
+    """The raw payloads under `/wire/<key below the prefix>`: one row per message with its
+    `payload` (the msgpack bytes, untouched) and `received` (UNIX s, this process's clock),
+    on the `time` timeline at the publisher's `t` (at `received` when the message does not
+    decode). Each such entity holds its `key` (below the prefix) statically, and `/wire`
+    itself the prefix the messages came from."""
+
+    def __init__(self, rec: rr.RecordingStream, prefix: str) -> None:
+        self.rec = rec
+        self.prefix = prefix
+        self._paths: dict[str, str] = {}
+        rec.log(paths.WIRE, rr.AnyValues(prefix=prefix), static=True)
+
+    def log(self, rows: list[tuple[str, bytes, float, float]]) -> None:
+        """rows: (key, payload, received, t) in arrival order; one send per key."""
+        by_key: dict[str, list[tuple[str, bytes, float, float]]] = {}
+        for row in rows:
+            by_key.setdefault(row[0], []).append(row)
+        for key, batch in by_key.items():
+            _, payloads, received, t = zip(*batch, strict=True)
+            self.rec.send_columns(
+                self._path(key),
+                indexes=[rr.TimeColumn(paths.TIME, timestamp=np.array(t))],
+                columns=rr.AnyValues.columns(payload=list(payloads), received=np.array(received)),
+            )
+
+    def _path(self, key: str) -> str:
+        path = self._paths.get(key)
+        if path is None:
+            relative = key[len(self.prefix) + 1 :] if key.startswith(self.prefix + "/") else key
+            parts = "/".join(rr.escape_entity_path_part(part) for part in relative.split("/"))
+            path = self._paths[key] = f"{paths.WIRE}/{parts}"
+            self.rec.log(path, rr.AnyValues(key=relative), static=True)
+        return path
+
+
 class LoggingPipeline:
     def __init__(self, inbox: Inbox, cell: CellLogger, events: EventLogger, vision: VisionLogger,
                  *, arm: RV2A, interval_s: float = 0.1) -> None:
@@ -58,6 +101,7 @@ class LoggingPipeline:
         self.arm = arm
         self.interval_s = interval_s
         self.stats = StreamStats()
+        self.wire = WireLogger(cell.rec, inbox.router.keys.prefix)
         self.busy_s = 0.0  # CPU time of this thread, for `armhand bench monitor`
         self.batches = 0
         self.logged_states = 0
@@ -97,8 +141,11 @@ class LoggingPipeline:
         hand_states: list[HandState] = []
         coord_states: list[CoordState] = []
         vision: list[VisionObjects] = []
+        wire: list[tuple[str, bytes, float, float]] = []
         for sample in samples:
             message = self._decode(sample)
+            stamp = sample.received if message is None else message.t
+            wire.append((sample.key, sample.payload, sample.received, stamp))
             if message is None:
                 continue
             kind = sample.kind
@@ -118,6 +165,7 @@ class LoggingPipeline:
         self._guarded("coordinator states", self.events.add_coord_states, coord_states)
         for message in vision:
             self._guarded("vision objects", self.vision.log_objects, message)
+        self._guarded("raw messages", self.wire.log, wire)
         for image in images:
             stats = self.stats.of(image.key)
             stats.messages += 1

@@ -10,7 +10,9 @@ from pathlib import Path
 
 HELP = "record the cell into an .rrd file"
 DESCRIPTION = """Record everything `armhand monitor` shows into FILE.rrd (open it with `rerun FILE.rrd`,
-or read it from Python with rerun.chunk.RrdReader). Runs until --duration has passed or it
+or read it from Python with rerun.chunk.RrdReader), and every message but camera images as
+it came off the wire (under /wire), so `armhand replay FILE.rrd` can publish the run again
+and `armhand export FILE.rrd --to run.mcap` can make a ROS 2 bag of it. Runs until --duration has passed or it
 gets SIGINT / SIGTERM; either way the file is flushed and complete. At the end it prints
 what it recorded: messages per key, publisher runs, and gaps found from `seq`.
 
