@@ -4,6 +4,8 @@ give the same poses as armhand.kinematics; Rerun's URDF loader reads it."""
 from __future__ import annotations
 
 import math
+import shutil
+import subprocess
 import xml.etree.ElementTree as ET
 from importlib import resources
 from pathlib import Path
@@ -167,3 +169,33 @@ def test_rerun_loads_the_urdf(tmp_path: Path):
     assert len(revolute) == 22
     assert revolute["joint2"].limit_lower == pytest.approx(math.radians(-45))
     assert tree.get_visual_geometry_paths("link2")
+    # The upper arm's capsule: its cylinder and the two end spheres.
+    assert len(tree.get_collision_geometry_paths("link2")) == 3
+
+
+def test_the_monitor_draws_the_visuals_not_the_collision_capsules(tmp_path: Path):
+    import rerun as rr
+
+    from armhand.client.monitor.logging_sink import CellLogger
+    from armhand.client.monitor.urdf_model import build_cell_model
+    from tests.monitor.recording import Recording
+
+    path = tmp_path / "static.rrd"
+    rec = rr.RecordingStream("armhand-test-urdf")
+    rec.save(path)
+    CellLogger(rec, build_cell_model()).log_static()
+    rec.flush()
+    rec.disconnect()
+    entities = Recording(path).entities
+    assert any("/visual_geometries/link2/" in e for e in entities), sorted(entities)[:20]
+    assert not any("collision_geometries" in e for e in entities)
+
+
+@pytest.mark.skipif(shutil.which("check_urdf") is None,
+                    reason="urdfdom's check_urdf is not installed (Debian: apt-get install liburdfdom-tools)")
+def test_urdfdom_the_parser_of_ros_and_moveit_reads_it(tmp_path: Path):
+    path = tmp_path / "cell.urdf"
+    path.write_text(cell_urdf())
+    result = subprocess.run(["check_urdf", str(path)], capture_output=True, text=True, timeout=60)
+    assert result.returncode == 0, result.stdout + result.stderr
+    assert "Successfully Parsed XML" in result.stdout and "root Link: base_link" in result.stdout

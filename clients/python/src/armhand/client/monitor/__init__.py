@@ -5,6 +5,8 @@ Everything that imports rerun lives in this package, so the rest of armhand-clie
 loads it. The parts:
 
     urdf_model      the cell's kinematic tree (links, joints, geometry) from the TOML descriptions
+    urdf_bodies     its collision bodies: the safety envelope's capsules, in the link frames
+    urdf_inertia    its links' masses and inertias, estimated from those capsules
     urdf            that tree as URDF XML; urdf_command is `armhand urdf`
     spatial         rotations and unit conversions shared by the URDF and the logging
     entity_paths    where things go in a recording (entity paths, frames, timelines)

@@ -128,7 +128,8 @@ class CellLogger:
         rec.log("/", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
         with tempfile.TemporaryDirectory(prefix="armhand-urdf-") as folder:
             urdf_path = Path(folder) / f"{self.model.name}.urdf"
-            urdf_path.write_text(to_urdf(self.model))
+            # Rerun draws every element it loads: the collision capsules would hide the visuals.
+            urdf_path.write_text(to_urdf(self.model, collisions=False))
             rerun.urdf.UrdfTree.from_file_path(
                 urdf_path, entity_path_prefix=paths.CELL.lstrip("/")
             ).log_urdf_to_recording(rec)

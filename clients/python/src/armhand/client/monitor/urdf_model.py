@@ -10,6 +10,11 @@ offsets are folded into the joint origins), the hand joints ``<finger>_joint1`` 
 the hand's angles. The abduction joint of fingers 1-4 does not exist (its range is 0..0), so
 it is a fixed joint: the model has exactly the 6 + 16 actuated joints.
 
+The root, the palm and every link a joint moves carry a body: visuals (a sketch sized by the DH
+lengths), collision capsules (the safety envelope's, see urdf_bodies) and an estimated mass
+and inertia (urdf_inertia). The other links (flange, tool0, the finger bases and tips, the
+fixed abduction links) are frames only, as in ROS-Industrial descriptions.
+
 Everything here is in the descriptions' units (mm, degrees); `urdf` converts to metres and
 radians. A modified-DH link transform Rot_x(alpha) · Trans_x(a) · Rot_z(theta) · Trans_z(d)
 equals [Rot_x(alpha) · Trans_x(a) · Trans_z(d) · Rot_z(offset)] · Rot_z(q) because rotations
@@ -18,12 +23,15 @@ and translations along the same z commute: the bracket is the joint origin, z th
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import NDArray
 
 from armhand.client.monitor.spatial import rot_x, rot_z, rotation_aligning_z, trans, transform
+from armhand.client.monitor.urdf_bodies import Capsule, arm_capsules, hand_capsules
+from armhand.client.monitor.urdf_inertia import ARM_MASS_KG, HAND_MASS_KG, Inertial, estimate_inertials
 from armhand.kinematics import ArmDescription, HandDescription
 
 FloatArray = NDArray[np.float64]
@@ -89,6 +97,8 @@ class CellModel:
     links: tuple[str, ...]
     joints: tuple[Joint, ...]
     visuals: tuple[Visual, ...] = field(default=())
+    collisions: tuple[Capsule, ...] = field(default=())
+    inertials: tuple[Inertial, ...] = field(default=())
 
     def actuated(self, device: str) -> tuple[Joint, ...]:
         return tuple(j for j in self.joints if j.drive is not None and j.drive.device == device)
@@ -109,23 +119,41 @@ class CellModel:
 
 
 def build_cell_model(arm: ArmDescription | None = None, hand: HandDescription | None = None,
-                     *, with_arm: bool = True, with_hand: bool = True) -> CellModel:
+                     *, with_arm: bool = True, with_hand: bool = True,
+                     radii: Mapping[str, float] | None = None) -> CellModel:
     """The arm with the hand on its flange; `with_arm=False` gives the hand alone (root
-    ``palm``), `with_hand=False` the arm alone (ending at ``tool0``)."""
+    ``palm``), `with_hand=False` the arm alone (ending at ``tool0``). `radii`: the capsule
+    radii of the bodies by envelope name (default: those of the packaged envelope.toml)."""
     if not (with_arm or with_hand):
         raise ValueError("a model needs the arm, the hand, or both")
+    radii = radii if radii is not None else _packaged_radii()
     links: list[str] = []
     joints: list[Joint] = []
     visuals: list[Visual] = []
+    collisions: list[Capsule] = []
+    inertials: list[Inertial] = []
     if with_arm:
-        _add_arm(arm or ArmDescription.from_file(), links, joints, visuals)
+        arm = arm or ArmDescription.from_file()
+        _add_arm(arm, links, joints, visuals)
+        arm_bodies = arm_capsules(arm, radii)
+        collisions += arm_bodies
+        inertials += estimate_inertials(arm_bodies, ARM_MASS_KG)
     if with_hand:
         hand = hand or HandDescription.from_file()
         if with_arm:
             joints.append(Joint("tool0_palm", "tool0", "palm", np.array(hand.handhub)))
         _add_hand(hand, links, joints, visuals, on_arm=with_arm)
+        hand_bodies = hand_capsules(hand, radii)
+        collisions += hand_bodies
+        inertials += estimate_inertials(hand_bodies, HAND_MASS_KG)
     name = "rv2a_talos" if with_arm and with_hand else ("rv2a" if with_arm else "talos")
-    return CellModel(name, links[0], tuple(links), tuple(joints), tuple(visuals))
+    return CellModel(name, links[0], tuple(links), tuple(joints), tuple(visuals), tuple(collisions), tuple(inertials))
+
+
+def _packaged_radii() -> dict[str, float]:
+    from armhand.kinematics.envelope import read_envelope
+
+    return dict(read_envelope().bodies.radii)
 
 
 def _add_arm(desc: ArmDescription, links: list[str], joints: list[Joint], visuals: list[Visual]) -> None:
@@ -191,6 +219,8 @@ def _add_hand(
             drive = None if lower == upper == 0.0 else Drive("hand", (j, k))
             joints.append(Joint(f"{name}_joint{j + 1}", parent, child, origin, drive, lower, upper,
                                 HAND_JOINT_SPEED_DEG_S if drive else 0.0))
+            if j == 0 and drive is not None:  # an abduction joint that moves (the thumb's)
+                visuals.append(Visual(child, "sphere", np.eye(4), (1.1 * radius,), HAND_MATERIAL))
             parent = child
         tip = f"{name}_tip"
         links.append(tip)
