@@ -58,7 +58,10 @@ def test_pick_and_place_plans_every_step_and_synchronises_the_grasp():
     steps = Planner(CELL, tracker).plan(sequence, START, LO, HI)
     names = [s.name for s in steps]
     assert names == ["home the hand", "tool = palm", "approach", "grasp", "lift", "transfer", "place", "release",
-                     "retreat"]
+                     "retreat", "check the place"]
+    check = steps[-1]
+    assert check.arm is None and check.hand is None and check.seconds == 0.0
+    assert check.check == {"label": "cube", "camera": None, "at": list(CELL.place), "within_mm": 10.0}
     assert steps[0].hand == {"op": "home"} and steps[0].arm is None
     grasp = steps[names.index("grasp")]
     assert grasp.sync and grasp.arm["op"] == "mvs" and grasp.hand["op"] == "move"

@@ -17,7 +17,7 @@ from armhand.cell.supervisor import Supervisor, start_simulated_cell
 from armhand.client.cell import Cell
 from armhand.client.cli.progress import ProgressLine
 from armhand.client.connection import open_node
-from armhand.runtime import Refused
+from armhand.runtime import Refused, exit_codes
 
 HELP = "the whole cell on simulators: a pick-and-place with a live view"
 DESCRIPTION = """Run the whole cell on this machine with no hardware: the CR1 and SSC-32 simulators on
@@ -26,7 +26,10 @@ seeing a cube on the table, and a pick-and-place of that cube.
 
 The cell is shown live in Rerun when a display exists (--spawn), and recorded to
 armhand-demo.rrd otherwise (open it with `uv run rerun armhand-demo.rrd`). Ctrl-C stops
-everything cleanly."""
+everything cleanly.
+
+Exit status: 0 the object was placed, 1 the sequence failed or was refused (or the cell did
+not start), 3 not allowed (`forbidden`), 130 interrupted."""
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -65,15 +68,12 @@ async def _demo(args: argparse.Namespace) -> int:
     cell: Cell | None = None
     print("starting the cell on simulators (CR1 on a pty at 9600 8E2, SSC-32 on a pty at 115200) ...", flush=True)
     try:
-        await start_simulated_cell(supervisor, with_vision=True)
-        print(
-            f"  up in {time.monotonic() - started:.1f} s: arm, hand, kin, coord, camera; router {supervisor.endpoint}"
-        )
         viewer = _viewer_args(args)
-        if viewer:
-            await supervisor.spawn("monitor", *viewer)
-            # Its token comes after its subscriptions: then it records the first move too.
-            await supervisor.wait_alive(["monitor"], timeout=60)
+        # The monitor starts with the cell (its token comes after its subscriptions: waiting
+        # for it means the first move is recorded too).
+        await start_simulated_cell(supervisor, with_vision=True, also=[("monitor", viewer)] if viewer else ())
+        print(f"  up in {time.monotonic() - started:.1f} s: arm, hand, kin, coord, camera"
+              f"{', monitor' if viewer else ''}; router {supervisor.endpoint}")
         cell = Cell(await open_node(prefix=args.prefix, connect=[supervisor.endpoint], multicast_scouting=False,
                                     mode="client", name="demo"))
         await _wait_connected(cell)
@@ -89,19 +89,19 @@ async def _demo(args: argparse.Namespace) -> int:
         pose = (await cell.arm.get_position())["pose"]
         hand = await cell.hand.get_state()
         print(_summary(final, pose, hand, args, viewer, time.monotonic() - started))
-        return 0 if final["state"] == "done" else 1
+        return exit_codes.OK if final["state"] == "done" else exit_codes.REFUSED
     except Refused as error:
         print(f"armhand demo: refused ({error.code}): {error.message}", file=sys.stderr)
-        return 1
+        return exit_codes.for_refusal(error.code)
     except asyncio.CancelledError:
         print("\nstopping the cell ...", file=sys.stderr)
         if cell is not None:
             with contextlib.suppress(Exception):  # stopping anyway: the services are about to be ended
                 await asyncio.wait_for(cell.coord.stop(), 3)
-        return 130
+        return exit_codes.INTERRUPTED
     except RuntimeError as error:
         print(f"armhand demo: {error}", file=sys.stderr)
-        return 1
+        return exit_codes.REFUSED
     finally:
         if cell is not None:
             cell.close()
@@ -126,6 +126,8 @@ def _summary(
         # counts the untimed `home` as 0 s: only the hand knows how far its servos travel).
         + (f" ({final['predicted_s']:.1f} s predicted)" if final.get("predicted_s") else "")
         + (f" ({final['reason']})" if final.get("reason") else ""),
+        *(f"check {check['name']!r}: {'ok' if check['ok'] else 'FAILED'}, {check['message']}"
+          for check in final.get("checks") or []),
         "arm tool pose now: " + ", ".join(f"{v:.1f}" for v in pose),
         "hand: "
         + ("moving" if hand.get("moving") else "stopped")

@@ -32,12 +32,32 @@ class VisionTarget(msgspec.Struct, kw_only=True, forbid_unknown_fields=True):
             checks.finite("offset", self.offset)
 
 
+class VisionCheck(msgspec.Struct, kw_only=True, forbid_unknown_fields=True):
+    """Extension: a step that checks from vision where an object is, once every earlier
+    step's moves have ended (and their settle time has passed).
+
+    The first detection of `label` taken after that moment (on `camera`, or any camera),
+    mapped into the world, must lie within `within_mm` of `at` (an object pose in the world,
+    MELFA vector; only its position is compared). A miss, or no fresh detection within the
+    coordinator's wait, fails the sequence: it ends `aborted`, its reason `check_failed: ...`
+    naming the distance. The result goes into CoordState.checks either way."""
+
+    label: Annotated[str, Meta(min_length=1, max_length=64)]
+    camera: str | None = None
+    at: Vec6
+    within_mm: Annotated[float, Meta(gt=0, le=1000)] = 10.0
+
+    def __post_init__(self) -> None:
+        checks.finite("at", self.at)
+
+
 class Step(msgspec.Struct, kw_only=True, forbid_unknown_fields=True):
-    """One step: an arm part, a hand part, or both.
+    """One step: an arm part, a hand part, or both; or a check alone.
 
     Extensions: `pose` (a named arm pose: MOV to it), `shape` (a named hand shape: a hand
     move to it) and `vision` (the arm target from a detection) stand in for `arm` / `hand`
-    and are resolved by the coordinator before the sequence starts."""
+    and are resolved by the coordinator before the sequence starts; `check` (where vision
+    sees an object, see VisionCheck) makes a step of its own, with no arm or hand part."""
 
     name: str | None = None
     arm: ArmCommand | None = None
@@ -48,6 +68,7 @@ class Step(msgspec.Struct, kw_only=True, forbid_unknown_fields=True):
     sync: bool | None = None
     """Default true when both parts are present: start together, finish together."""
     settle_ms: Annotated[int, Meta(ge=0, le=600_000)] = 0
+    check: VisionCheck | None = None
 
     def __post_init__(self) -> None:
         arm_parts = sum(x is not None for x in (self.arm, self.pose, self.vision))
@@ -56,8 +77,13 @@ class Step(msgspec.Struct, kw_only=True, forbid_unknown_fields=True):
             raise ValueError("give at most one of arm, pose and vision in a step")
         if hand_parts > 1:
             raise ValueError("give at most one of hand and shape in a step")
+        if self.check is not None:
+            if arm_parts + hand_parts:
+                raise ValueError("a check step has no arm or hand part: give the check a step of its own")
+            return
         if arm_parts + hand_parts == 0:
-            raise ValueError("a step needs an arm part (arm, pose or vision), a hand part (hand or shape), or both")
+            raise ValueError("a step needs an arm part (arm, pose or vision), a hand part (hand or shape), both, "
+                             "or a check alone")
 
 
 class Sequence(msgspec.Struct, kw_only=True, forbid_unknown_fields=True):
@@ -79,6 +105,20 @@ class StepTime(msgspec.Struct, kw_only=True, forbid_unknown_fields=False):
     measured_s: float | None = None
 
 
+class CheckResult(msgspec.Struct, kw_only=True, forbid_unknown_fields=False):
+    """Extension: the outcome of a check step (see VisionCheck)."""
+
+    name: str
+    """the step's name"""
+    label: str
+    ok: bool
+    error_mm: float | None = None
+    """how far the object was seen from where it was expected (None: not seen)"""
+    limit_mm: float
+    message: str
+    """a sentence saying what was seen, and on a miss what was accepted"""
+
+
 class CoordState(Message, kw_only=True):
     state: str = "idle"
     """idle, validating, running, done, aborted"""
@@ -92,6 +132,8 @@ class CoordState(Message, kw_only=True):
     """Extension: the whole sequence's predicted time (the sum of its steps')."""
     step_times: list[StepTime] = msgspec.field(default_factory=list)
     """Extension: per step, predicted against measured (steps not started yet: no start)."""
+    checks: list[CheckResult] = msgspec.field(default_factory=list)
+    """Extension: the check steps' results so far, in step order."""
 
 
 class CoordStatusReply(Reply, kw_only=True):

@@ -56,6 +56,8 @@ class PlannedStep:
     # The arm's path is clear whatever the hand's posture (open or fully flexed): the arm
     # server will take the move while a hand move still runs.
     arm_clear_of_any_hand: bool = False
+    # A check step's VisionCheck as a map (no arm or hand part then).
+    check: dict[str, Any] | None = None
 
     @property
     def seconds(self) -> float:
@@ -92,6 +94,7 @@ class Planner:
             try:
                 arm = self._arm_command(step, seen_at)
                 hand = self._hand_command(step, hand_lo, hand_hi)
+                check = self._check(step)
             except (CellConfigError, ValueError) as error:
                 raise _step_error(index, step, "bad_request", str(error)) from None
             except Refused as error:
@@ -135,7 +138,7 @@ class Planner:
                     hand = {**hand, "ms": hand_ms}
             planned.append(
                 PlannedStep(index, step.name or f"step {index + 1}", arm, hand, sync, step.settle_ms, seconds, hand_ms,
-                            clear_of_any_hand)
+                            clear_of_any_hand, check)
             )
         return planned
 
@@ -177,6 +180,13 @@ class Planner:
                     f"{lo[j, f]:.4g}..{hi[j, f]:.4g} deg",
                 )
         return command
+
+    def _check(self, step: Step) -> dict[str, Any] | None:
+        if step.check is None:
+            return None
+        if step.check.camera is not None:
+            self.cell.camera(step.check.camera)  # refuses a camera the cell does not know
+        return msgspec.to_builtins(step.check)
 
     def _follow(
         self, op: str, arm: dict, q: np.ndarray, tool: Any, base: Any, params: MotionParams

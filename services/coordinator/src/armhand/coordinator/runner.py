@@ -41,6 +41,10 @@ hand's duration is the arm move's predicted one, so both end together. An arm mo
 waits out a settle time is sent during it with `start_at`, so the arm server writes the
 move's variable meanwhile.
 
+A check step (where vision sees an object) waits as in rule 3 for every earlier move to end
+and its settle time to pass, then for a detection from an image taken after that; a miss
+aborts the sequence (`check_failed`), as a refusal does.
+
 Any refusal, timeout or lost device aborts the sequence: both devices get `stop` before
 the abort is reported (the coordinator's abort); moves queued on the servers (mode `wait`,
 or held for their `start_at`) are dropped by that STOP."""
@@ -64,7 +68,7 @@ from armhand.runtime.sync_start import (
     synchronised_lead_s,
 )
 from armhand.schemas import decode_plain, encode
-from armhand.schemas.coord import StepTime
+from armhand.schemas.coord import CheckResult, StepTime
 from armhand.schemas.hand import HAND
 
 # Arm and hand started together: the longer of the two lines' leads.
@@ -102,11 +106,17 @@ class Aborted(Exception):
         self.reason = reason
 
 
+# A check step's verdict: (its step, when the moves before it ended) -> the result.
+Verify = Callable[[PlannedStep, float], Awaitable[CheckResult]]
+
+
 class Runner:
     """`identity`: the coordinator's own (certificate CN or user name); with one, the devices'
-    commands go to P/<device>/cmd/as/<identity>, which the router lets only it use."""
+    commands go to P/<device>/cmd/as/<identity>, which the router lets only it use.
+    `verify` judges check steps (without it, a check step aborts the sequence)."""
 
-    def __init__(self, node: Node, on_progress: Callable[[int], None], identity: str | None = None) -> None:
+    def __init__(self, node: Node, on_progress: Callable[[int], None], identity: str | None = None,
+                 verify: Verify | None = None) -> None:
         self.node = node
         self.keys = keys = node.keys
         self.identity = identity
@@ -116,6 +126,8 @@ class Runner:
         }
         self.lease_token = keys.lease_of(identity, LEASE_CLIENT) if identity else keys.lease(LEASE_CLIENT)
         self.step_times: list[StepTime] = []
+        self.checks: list[CheckResult] = []
+        self._verify = verify
         self._origin = 0.0  # time.time() of the sequence's start
         self._moving: dict[str, Moving] = {}
         self._free_at = 0.0  # time.time() before which a step that waited may not start (settle times)
@@ -147,6 +159,7 @@ class Runner:
 
     async def run(self, steps: list[PlannedStep]) -> None:
         self.step_times = [StepTime(name=s.name, predicted_s=round(s.seconds, 4)) for s in steps]
+        self.checks = []
         self._origin = time.time()
         self._moving = {}
         self._free_at = 0.0
@@ -194,6 +207,9 @@ class Runner:
             start_at = await self._start_after_waiting(arm_moves, hand is not None and step.sync)
         self._on_progress(step.index)
         timing = self.step_times[step.index]
+        if step.check is not None:
+            await self._check(step)
+            return
         if start_at is not None:
             timing.started_s = self._since_origin(start_at)
         parts: list[Awaitable[dict[str, Any]]] = []
@@ -246,6 +262,18 @@ class Runner:
             if not may_be_late or error.code != "timeout" or LATE_START not in error.reason or time.time() < start_at:
                 raise
             return await self._call(device, {k: v for k, v in command.items() if k != "mode"}, timeout=timeout)
+
+    async def _check(self, step: PlannedStep) -> None:
+        if self._verify is None:
+            raise Aborted("bad_request", f"step {step.index + 1} ({step.name}): this coordinator has no vision "
+                                         "to check with")
+        since = time.time()
+        self.step_times[step.index].started_s = self._since_origin(since)
+        result = await self._verify(step, since)
+        self.checks.append(result)
+        self._step_ended(step.index, time.time())
+        if not result.ok:
+            raise Aborted("check_failed", f"step {step.index + 1} ({step.name}): {result.message}")
 
     # -- when a step may go -------------------------------------------------------------
 

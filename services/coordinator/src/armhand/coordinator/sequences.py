@@ -21,6 +21,9 @@ from armhand.kinematics import matrix_to_xyzabc, xyzabc_to_matrix
 from armhand.schemas.coord import Sequence
 from armhand.schemas.documents import read_sequence_document
 
+# How far from its place pose a placed object may be seen for the pick to count as done.
+PLACED_WITHIN_MM = 10.0
+
 
 class SequenceError(ValueError):
     pass
@@ -49,7 +52,7 @@ class SequenceBuilder:
 
     def step(self, *, name: str | None = None, arm: dict | None = None, hand: dict | None = None,
              pose: str | None = None, shape: str | None = None, vision: dict | None = None,
-             sync: bool | None = None, settle_ms: int = 0) -> SequenceBuilder:
+             sync: bool | None = None, settle_ms: int = 0, check: dict | None = None) -> SequenceBuilder:
         fields = {
             "name": name,
             "arm": arm,
@@ -59,6 +62,7 @@ class SequenceBuilder:
             "vision": vision,
             "sync": sync,
             "settle_ms": settle_ms,
+            "check": check,
         }
         self._steps.append({k: v for k, v in fields.items() if v is not None})
         return self
@@ -83,7 +87,8 @@ def _in_world(place: tuple[float, ...], offset: list[float] | tuple[float, ...])
 def pick_and_place(cell: CellConfig, label: str, *, camera: str | None = None, shape: str | None = None,
                    place: tuple[float, ...] | None = None, name: str | None = None) -> Sequence:
     """Home the hand, approach, grasp (the hand closes while the arm descends, synchronised),
-    lift, transfer, place, release, retreat: the object seen by vision, put at `place`.
+    lift, transfer, place, release, retreat: the object seen by vision, put at `place`; then
+    check that vision sees it there, within PLACED_WITHIN_MM.
 
     The hand is homed first: after power-up its servos have no known position and a timed
     hand move is refused until they have one."""
@@ -103,5 +108,6 @@ def pick_and_place(cell: CellConfig, label: str, *, camera: str | None = None, s
         .step(name="place", arm={"op": "mvs", "target": _in_world(place, grasp)})
         .step(name="release", shape="open", settle_ms=200)
         .step(name="retreat", arm={"op": "mvs", "target": _in_world(place, above)})
+        .step(name="check the place", check={**seen, "at": list(place), "within_mm": PLACED_WITHIN_MM})
         .build()
     )

@@ -22,12 +22,22 @@ from armhand.coordinator.planning import ArmStart, PlannedStep, Planner
 from armhand.coordinator.runner import Aborted, Runner
 from armhand.coordinator.sequences import SequenceError, load_sequence, pick_and_place
 from armhand.coordinator.vision import VisionTracker
+from armhand.coordinator.vision_checks import check_seen_at
 from armhand.kinematics import RV2A
 from armhand.kinematics.envelope import Envelope
 from armhand.kinematics.motion import MotionParams
 from armhand.runtime import Node, NoService, Refused, RequestTimeout
 from armhand.schemas import BadRequest, decode, decode_plain, encode, ops_of
-from armhand.schemas.coord import COORD_COMMANDS, CoordCommand, CoordState, CoordStatusReply, CoordStop, Run, Sequence
+from armhand.schemas.coord import (
+    COORD_COMMANDS,
+    CheckResult,
+    CoordCommand,
+    CoordState,
+    CoordStatusReply,
+    CoordStop,
+    Run,
+    Sequence,
+)
 from armhand.schemas.events import Event
 from armhand.schemas.hand import HandState
 
@@ -50,7 +60,7 @@ class Coordinator:
         self.sequences_dir = sequences_dir
         self.vision = VisionTracker(cell)
         self.planner = Planner(cell, self.vision, robot, envelope=envelope)
-        self.runner = Runner(node, self._progress, identity)
+        self.runner = Runner(node, self._progress, identity, verify=self._verify)
         self.state = CoordState()
         self.alive: set[str] = set()
         self.arm_state: dict[str, Any] | None = None
@@ -236,9 +246,10 @@ class Coordinator:
         predicted = self._predicted_s()
         self.state = CoordState(
             state="done", sequence=name, step=len(steps), steps=len(steps), elapsed_s=elapsed, remaining_s=0.0,
-            predicted_s=predicted, step_times=list(self.runner.step_times),
+            predicted_s=predicted, step_times=list(self.runner.step_times), checks=list(self.runner.checks),
         )
-        self._emit("done", f"sequence {name!r} done in {elapsed:.2f} s ({predicted:.2f} s predicted)",
+        checked = "".join(f"; {check.name}: {check.message}" for check in self.runner.checks)
+        self._emit("done", f"sequence {name!r} done in {elapsed:.2f} s ({predicted:.2f} s predicted){checked}",
                    data={"elapsed_s": elapsed, "predicted_s": predicted})
         self._publish()
 
@@ -267,6 +278,7 @@ class Coordinator:
             reason=f"{code}: {reason}",
             predicted_s=self.state.predicted_s,
             step_times=list(self.runner.step_times),
+            checks=list(self.runner.checks),
         )
         detail = f"; could not stop {', '.join(unstopped)}" if unstopped else ""
         self._emit("aborted", f"sequence {self.state.sequence!r} aborted at step {self.state.step}: {reason}{detail}",
@@ -277,12 +289,17 @@ class Coordinator:
         remaining = sum(s.seconds for s in self._plan[index:])
         self.state = CoordState(state="running", sequence=self.state.sequence, step=index + 1, steps=len(self._plan),
                                 elapsed_s=time.monotonic() - self._started, remaining_s=remaining,
-                                predicted_s=self._predicted_s(), step_times=self.runner.step_times)
+                                predicted_s=self._predicted_s(), step_times=self.runner.step_times,
+                                checks=self.runner.checks)
         step = self._plan[index]
         self._emit(
             "progress", f"step {index + 1}/{len(self._plan)}: {step.name}", data={"step": index + 1, "name": step.name}
         )
         self._publish()
+
+    async def _verify(self, step: PlannedStep, since: float) -> CheckResult:
+        assert step.check is not None  # the runner verifies check steps only
+        return await check_seen_at(self.vision, step.name, step.check, since)
 
     def _predicted_s(self) -> float:
         """The sequence's predicted time: its steps' as the devices predicted them once they

@@ -62,6 +62,30 @@ class VisionTracker:
             except TimeoutError:
                 return
 
+    async def seen_after(self, label: str, camera: str | None, since: float, timeout: float) -> Detection:
+        """The first detection of `label` from an image taken after `since` (UNIX s), waiting up
+        to `timeout` for one; Refused (`not_ready`, saying why) when none came."""
+        loop = asyncio.get_running_loop()
+        deadline = loop.time() + timeout
+        while True:
+            why: Refused | None = None
+            try:
+                found = self.find(label, camera)
+                if found.image_t > since:
+                    return found
+            except Refused as error:
+                why = error
+            if loop.time() >= deadline:
+                where = f"camera {camera!r}" if camera else "any camera"
+                detail = f": {why.message}" if why is not None else ""
+                raise Refused("not_ready", f"no {label!r} seen by {where} in an image taken within {timeout:g} s "
+                                           f"after the moves ended{detail}")
+            try:
+                async with asyncio.timeout(max(0.0, deadline - loop.time())):
+                    await self._arrived.wait()
+            except TimeoutError:
+                pass
+
     def find(self, label: str, camera: str | None = None, now: float | None = None) -> Detection:
         """The freshest, best-scoring object with `label` (on `camera`, or any camera)."""
         now = time.time() if now is None else now

@@ -1,48 +1,96 @@
-"""A simulated camera: publishes one object on the table as a vision client would.
+"""A simulated camera: publishes one object as a vision client would, where the simulated
+world has it (vision_sim_world): on the table, in the hand once grasped, on the table
+again where the hand let it go.
 
-The object's world pose goes into the camera frame through the inverse of the camera's
-configured extrinsics, so the coordinator's camera-to-world mapping is exercised for real."""
+It follows the arm's and the hand's published states: the palm is the arm's tool pose
+brought to the cell's grasping TOOL (whatever TOOL the arm has set), the hand's joints say
+how far it has closed. The object's world pose goes into the camera frame through the
+inverse of the camera's configured extrinsics, so the coordinator's camera-to-world
+mapping is exercised for real."""
 
 from __future__ import annotations
 
 import asyncio
-import math
 import time
 
 import numpy as np
 
 from armhand.coordinator.cell_config import CellConfig
+from armhand.coordinator.vision_sim_world import Grasp, SimulatedObject
 from armhand.kinematics import invert_transform, matrix_to_xyzabc, xyzabc_to_matrix
 from armhand.runtime import Node
+from armhand.schemas import BadRequest, decode
+from armhand.schemas.arm import ArmState
+from armhand.schemas.hand import HandState
 from armhand.schemas.vision import VisionObject, VisionObjects
 
 IMAGE_LATENCY_S = 0.03  # a camera's exposure-to-publication delay, simulated
 
 
+def cell_grasps(cell: CellConfig) -> list[Grasp]:
+    """The cell's grasp shapes that have a grasp offset, each with that offset."""
+    return [Grasp(name, np.array(cell.shapes[name], dtype=float), xyzabc_to_matrix(np.array(offset)))
+            for name, offset in sorted(cell.grasp_offsets.items()) if name in cell.shapes]
+
+
+def palm_in_world(state: ArmState, grasping_tool: tuple[float, ...] | None) -> np.ndarray | None:
+    """The palm's pose from an arm state: its tool pose with the arm's TOOL taken off and the
+    cell's grasping TOOL put on (None while the state has no pose)."""
+    if not state.connected or not np.all(np.isfinite(state.pose)):
+        return None
+    flange = xyzabc_to_matrix(np.array(state.pose)) @ invert_transform(xyzabc_to_matrix(np.array(state.tool)))
+    return flange if grasping_tool is None else flange @ xyzabc_to_matrix(np.array(grasping_tool))
+
+
 class SimulatedCamera:
     def __init__(self, node: Node, cell: CellConfig, *, camera: str = "cam0", label: str = "cube",
                  at: tuple[float, float, float, float] = (350.0, 0.0, 30.0, 0.0), rate_hz: float = 10.0,
-                 moving_mm: float = 0.0, period_s: float = 20.0) -> None:
+                 moving_mm: float = 0.0, period_s: float = 20.0, follow_hand: bool = True) -> None:
         self.node = node
+        self.cell = cell
         self.camera = camera
         self.label = label
-        self.at = at
         self.rate_hz = rate_hz
-        self.moving_mm = moving_mm
-        self.period_s = period_s
+        self.world = SimulatedObject(at, cell_grasps(cell) if follow_hand else [], moving_mm=moving_mm,
+                                     period_s=period_s, t0=time.time())
         self.world_to_camera = invert_transform(cell.camera(camera))
         self._publisher = node.publisher(node.keys.vision_objects(camera))
-        self._t0 = time.time()
+        self._palm: np.ndarray | None = None
+        self._hand = node.keep_latest(node.keys.hand_state) if follow_hand else None
+        if follow_hand:
+            # The arm publishes a few states a second while it moves, about 30 at rest: each
+            # one is a moment to grasp or let go at. The hand's ~90 a second are only read.
+            node.subscribe(node.keys.arm_state, self._on_arm_state)
+
+    def _on_arm_state(self, _key: str, payload: bytes) -> None:
+        try:
+            state = decode(payload, ArmState)
+        except BadRequest:
+            return  # a publication this camera cannot read changes nothing it sees
+        self._palm = palm_in_world(state, self.cell.tool)
+        self._follow(time.time())
+
+    def _hand_q(self) -> np.ndarray | None:
+        sample = None if self._hand is None else self._hand.latest
+        if sample is None:
+            return None
+        try:
+            state = decode(sample.payload, HandState)
+        except BadRequest:
+            return None
+        return np.array(state.q, dtype=float) if state.connected else None
+
+    def _follow(self, t: float) -> None:
+        if self._hand is not None:
+            self.world.update(t, self._palm, self._hand_q())
 
     def object_in_world(self, t: float) -> np.ndarray:
-        x, y, z, yaw = self.at
-        if self.moving_mm:
-            phase = 2 * math.pi * (t - self._t0) / self.period_s
-            x, y = x + self.moving_mm * math.cos(phase), y + self.moving_mm * math.sin(phase)
-        return xyzabc_to_matrix(np.array([x, y, z, 0.0, 0.0, yaw]))
+        return self.world.pose(t)
 
     def frame(self) -> VisionObjects:
-        image_t = time.time() - IMAGE_LATENCY_S
+        now = time.time()
+        self._follow(now)  # the hand may have opened since the arm's last state
+        image_t = now - IMAGE_LATENCY_S
         in_camera = self.world_to_camera @ self.object_in_world(image_t)
         obj = VisionObject(id="1", label=self.label, score=0.97, pose=matrix_to_xyzabc(in_camera).tolist())
         return VisionObjects(camera=self.camera, image_t=image_t, objects=[obj])
