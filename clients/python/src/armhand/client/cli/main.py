@@ -9,8 +9,12 @@ stderr, exit 2."""
 from __future__ import annotations
 
 import argparse
+import contextlib
 import importlib
+import logging
+import os
 import sys
+from typing import NoReturn
 
 from armhand.client.cli import exit_codes
 from armhand.client.cli.grammar import Parser, finish, has_subcommands, sub_parsers
@@ -112,5 +116,24 @@ def main(argv: list[str] | None = None) -> int:
         return exit_codes.OK
 
 
+def run_and_exit() -> NoReturn:
+    """The console script (and `python -m armhand.client.cli.main`): main(), then exit.
+
+    By the time main() returns, a command has closed its Zenoh session and written its files;
+    what is left is the interpreter's teardown of numpy, numba, zenoh's runtime and every
+    module, about 0.35 CPU s a process here. A cell stopping all its services at once paid
+    that on two cores at the end of every demo and every test that ran one. So the process
+    ends at once, after flushing its output, unless it holds Rerun: its recording sinks
+    finish their files while the interpreter shuts down."""
+    code = main()
+    if "rerun" in sys.modules:
+        sys.exit(code)
+    logging.shutdown()
+    for stream in (sys.stdout, sys.stderr):
+        with contextlib.suppress(Exception):  # a reader that left (`| head`), a closed stream
+            stream.flush()
+    os._exit(code)
+
+
 if __name__ == "__main__":
-    raise SystemExit(main())
+    run_and_exit()
