@@ -3,6 +3,8 @@
 
 from __future__ import annotations
 
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -184,3 +186,17 @@ def test_unusable_input_or_an_existing_output_is_refused(sample_run: SampleRun, 
         assert reason in result.stderr, (argv, result.stderr)
     assert existing.read_bytes() == b"mine"
     assert not (tmp_path / "a.mcap").exists() and not (tmp_path / "b.mcap").exists()
+
+
+def test_a_recording_piped_in_as_minus_exports_the_same_bag(sample_run: SampleRun, tmp_path):
+    """`armhand export - --to X` reads the recording from standard input (a real pipe into a
+    real process), and the bag holds what the file gives."""
+    from_file, from_pipe = tmp_path / "file.mcap", tmp_path / "pipe.mcap"
+    assert run_cli_blocking("export", str(sample_run.path), "--to", str(from_file)).returncode == 0
+    with sample_run.path.open("rb") as recording:
+        piped = subprocess.run([sys.executable, "-m", "armhand.client.cli.main", "export", "-", "--to", str(from_pipe)],
+                               stdin=recording, capture_output=True, text=True, timeout=120)
+    assert piped.returncode == 0, piped.stderr
+    assert read_bag(from_pipe).keys() == read_bag(from_file).keys()
+    assert [(t, repr(m)) for t, m in read_bag(from_pipe)["/joint_states"]] == \
+           [(t, repr(m)) for t, m in read_bag(from_file)["/joint_states"]]  # fmt: skip

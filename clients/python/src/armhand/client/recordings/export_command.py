@@ -33,7 +33,8 @@ needs `-s mcap`). Any other --to is a bag directory with DIR_0.mcap and the meta
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("file", type=Path, metavar="RUN.rrd", help="the recording to convert")
+    parser.add_argument("file", type=Path, metavar="RUN.rrd",
+                        help="the recording to convert (- : read it from standard input)")
     parser.add_argument("--to", type=Path, required=True, metavar="OUT",
                         help="OUT.mcap (one file) or a bag directory (any other name)")
     parser.add_argument("--force", action="store_true", help="overwrite OUT if it exists")

@@ -57,7 +57,8 @@ class _StoreWithReplayPrefix(argparse.Action):
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     # Every plain-stored option of this parser, --prefix too, is made by this class.
     parser.register("action", None, _StoreWithReplayPrefix)
-    parser.add_argument("file", type=Path, metavar="RUN.rrd", help="the recording to publish")
+    parser.add_argument("file", type=Path, metavar="RUN.rrd",
+                        help="the recording to publish (- : read it from standard input)")
     parser.add_argument("--rate", type=float, default=1.0, metavar="X",
                         help="X times the recorded pace (default 1; 2 is twice as fast, 0.5 half)")
     parser.add_argument("--loop", action="store_true", help="start over at the end, until Ctrl-C")

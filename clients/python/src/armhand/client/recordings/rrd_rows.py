@@ -3,10 +3,14 @@ UNIX nanoseconds), kept apart for static and temporal data."""
 
 from __future__ import annotations
 
+import sys
+import tempfile
 from collections import defaultdict
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
+
+STDIN = "-"
 
 
 class RecordingError(ValueError):
@@ -25,9 +29,19 @@ class RrdRows:
 
 def read_rrd(path: Path, *, entities: tuple[str, ...] | None = None) -> RrdRows:
     """Every chunk of `path` (only those of entities at or under one of `entities`, when
-    given). RecordingError if the file is missing or not an .rrd."""
+    given); `-` reads the recording from standard input. RecordingError if the file is
+    missing or not an .rrd."""
     from rerun.chunk import RrdReader
 
+    if str(path) == STDIN:  # Rerun reads files only: through a private copy
+        if sys.stdin is None or sys.stdin.isatty():
+            raise RecordingError("'-' reads the recording from standard input: pipe it in (`... < RUN.rrd`)")
+        with tempfile.TemporaryDirectory(prefix="armhand-rrd-") as directory:
+            copy = Path(directory) / "stdin.rrd"
+            copy.write_bytes(sys.stdin.buffer.read())
+            rows = read_rrd(copy, entities=entities)
+        rows.path = path
+        return rows
     if not path.is_file():
         raise RecordingError(f"{path}: no such file (give an .rrd written by `armhand record` or `armhand monitor "
                              "--save`)")
