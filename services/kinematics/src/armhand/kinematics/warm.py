@@ -3,7 +3,9 @@ now or in a background thread (see armhand.kinematics._kernels for why they load
 
 from __future__ import annotations
 
+import contextlib
 import logging
+import os
 import threading
 import time
 
@@ -81,6 +83,10 @@ def load_in_background(**parts: bool) -> threading.Thread | None:
     lock meanwhile. Returns the thread, or None when those parts are loading or loaded
     already (two services in one process ask for their parts each).
 
+    The thread runs at a lower CPU priority (nice +10, that thread and the batch worker pool
+    it starts): on a machine where a whole cell starts at once, the device servers' work (a
+    synchronised start's deadline) comes before bulk kinematics.
+
     Only the kinematics service loads this way: its single-pose answers stay near a Zenoh
     echo uncompiled. A move's envelope check or an MVS path does not (~100 ms against its 2
     ms goal), so the arm server, the coordinator and the CR1 simulator call ``warmup``
@@ -111,6 +117,8 @@ def wait_for_kernels(timeout: float | None = None) -> bool:
 
 
 def _load(**parts: bool) -> None:
+    with contextlib.suppress(OSError):  # not allowed here: the process's own priority then
+        os.setpriority(os.PRIO_PROCESS, threading.get_native_id(), 10)
     try:
         warmup(**parts)
     except Exception:  # the plain copies keep serving; a compiled kernel then loads on first use
