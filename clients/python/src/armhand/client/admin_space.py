@@ -14,12 +14,13 @@ Keys read, all under `@/<zid>/`, JSON payloads:
 from __future__ import annotations
 
 import asyncio
-import contextlib
 import json
 from dataclasses import dataclass, field
 from typing import Any
 
 import zenoh
+
+from armhand.runtime.get_replies import all_replies
 
 DECLARATION_KINDS = ("publisher", "subscriber", "queryable", "token")
 
@@ -68,26 +69,9 @@ class Survey:
 
 async def _get_all(session: zenoh.Session, selector: str, timeout: float) -> list[tuple[str, bytes]]:
     """Every ok reply (key, payload) to a get on `selector`; errors and silence give none."""
-    loop = asyncio.get_running_loop()
-    replies: list[tuple[str, bytes]] = []
-    done = asyncio.Event()
-
-    def on_reply(reply: zenoh.Reply) -> None:  # Zenoh thread
-        if reply.ok is not None:
-            item = (str(reply.ok.key_expr), reply.ok.payload.to_bytes())
-            with contextlib.suppress(RuntimeError):
-                loop.call_soon_threadsafe(replies.append, item)
-
-    def on_done() -> None:  # Zenoh thread
-        with contextlib.suppress(RuntimeError):
-            loop.call_soon_threadsafe(done.set)
-
-    session.get(selector, zenoh.handlers.Callback(on_reply, on_done), timeout=timeout,
-                consolidation=zenoh.ConsolidationMode.NONE)
-    with contextlib.suppress(TimeoutError):
-        async with asyncio.timeout(timeout + 1.0):
-            await done.wait()
-    return replies
+    replies = await all_replies(lambda handler: session.get(selector, handler, timeout=timeout,
+                                                            consolidation=zenoh.ConsolidationMode.NONE), timeout)
+    return [(reply.key, reply.payload) for reply in replies if reply.ok]
 
 
 def _json(payload: bytes) -> Any:

@@ -23,6 +23,7 @@ import msgspec
 import zenoh
 
 from armhand.runtime.errors import NoService, Refused, RequestTimeout
+from armhand.runtime.get_replies import all_replies
 from armhand.runtime.identity import CALLER
 from armhand.runtime.latest_sample import LatestSample
 from armhand.runtime.logs import EventLog
@@ -165,23 +166,9 @@ class Node:
 
     async def alive(self, key_expr: str, timeout: float = 2.0) -> list[str]:
         """Keys of the liveliness tokens present now under `key_expr`."""
-        found: list[str] = []
-        done = asyncio.Event()
-
-        def on_reply(reply: zenoh.Reply) -> None:  # Zenoh thread
-            if reply.ok is not None:
-                self._call_soon(found.append, str(reply.ok.key_expr))
-
-        def on_done() -> None:
-            self._call_soon(done.set)
-
-        self.session.liveliness().get(key_expr, zenoh.handlers.Callback(on_reply, on_done), timeout=timeout)
-        try:
-            async with asyncio.timeout(timeout + 1.0):
-                await done.wait()
-        except TimeoutError:
-            pass
-        return sorted(found)
+        replies = await all_replies(lambda handler: self.session.liveliness().get(key_expr, handler, timeout=timeout),
+                                    timeout)
+        return sorted(reply.key for reply in replies if reply.ok)
 
     # -- incoming -----------------------------------------------------------------------
 

@@ -27,6 +27,7 @@ from armhand.client.cli.key_watch import (
 from armhand.client.cli.watch_session import open_watching
 from armhand.client.key_messages import Decoded, decode_payload, json_line
 from armhand.runtime import logs
+from armhand.runtime.get_replies import all_replies
 from armhand.schemas import KeySpace
 
 HELP = "print the messages on a key expression, decoded (JSON lines or a table)"
@@ -191,35 +192,21 @@ async def _get(args: argparse.Namespace, key_expr: str, show: Shower) -> int:
     if isinstance(node, int):
         return node
     loop = asyncio.get_running_loop()
-    replies: asyncio.Queue[tuple[str, str, bytes] | None] = asyncio.Queue()
     timeout = args.timeout or 10.0
-
-    def on_reply(reply: zenoh.Reply) -> None:  # Zenoh thread
-        if reply.ok is not None:
-            item = ("ok", str(reply.ok.key_expr), reply.ok.payload.to_bytes())
-        else:
-            item = ("error", key_expr, reply.err.payload.to_bytes())
-        loop.call_soon_threadsafe(replies.put_nowait, item)
-
-    def on_done() -> None:  # Zenoh thread: no more replies
-        loop.call_soon_threadsafe(replies.put_nowait, None)
-
     counts = {"ok": 0, "error": 0, "timeout": 0}
     try:
-        node.session.get(key_expr, zenoh.handlers.Callback(on_reply, on_done), timeout=timeout,
-                         consolidation=zenoh.ConsolidationMode.NONE)
-        async with asyncio.timeout(timeout + 2.0):
-            while (item := await replies.get()) is not None:
-                outcome, key, payload = item
-                if outcome == "error" and payload == b"Timeout":
-                    counts["timeout"] += 1  # Zenoh's own: a queryable took the query but did not answer
-                    continue
-                counts[outcome] += 1
-                text = show.show(Arrival(key, payload, False, loop.time(), time.time()), {"reply": outcome})
-                if text is not None:
-                    print(text, flush=True)
-    except TimeoutError:
-        counts["timeout"] += 1
+        replies = await all_replies(lambda handler: node.session.get(
+            key_expr, handler, timeout=timeout, consolidation=zenoh.ConsolidationMode.NONE), timeout)
+        for reply in replies:
+            if not reply.ok and reply.payload == b"Timeout":
+                counts["timeout"] += 1  # Zenoh's own: a queryable took the query but did not answer
+                continue
+            outcome = "ok" if reply.ok else "error"
+            counts[outcome] += 1
+            arrival = Arrival(reply.key or key_expr, reply.payload, False, loop.time(), time.time())
+            text = show.show(arrival, {"reply": outcome})
+            if text is not None:
+                print(text, flush=True)
     finally:
         node.close()
     if counts["ok"]:
