@@ -14,6 +14,7 @@ import time
 from pathlib import Path
 from typing import Any
 
+import msgspec
 import numpy as np
 
 from armhand.coordinator.cell_config import CellConfig
@@ -27,6 +28,7 @@ from armhand.kinematics import RV2A
 from armhand.kinematics.envelope import Envelope
 from armhand.kinematics.motion import MotionParams
 from armhand.runtime import Node, NoService, Refused, RequestTimeout
+from armhand.runtime.latest_sample import LatestSample
 from armhand.schemas import BadRequest, decode, decode_plain, encode, ops_of
 from armhand.schemas.coord import (
     COORD_COMMANDS,
@@ -63,8 +65,10 @@ class Coordinator:
         self.runner = Runner(node, self._progress, identity, verify=self._verify)
         self.state = CoordState()
         self.alive: set[str] = set()
-        self.arm_state: dict[str, Any] | None = None
-        self._hand_state: tuple[float, bytes] | None = None  # (time.monotonic(), payload)
+        # Both states arrive 30-100 times a second and a plan reads one: kept undecoded on
+        # Zenoh's thread (no wake-up of the loop per state), decoded when read.
+        self._arm_state: LatestSample | None = None
+        self._hand_state: LatestSample | None = None
         self._task: asyncio.Task | None = None
         self._plan: list[PlannedStep] = []
         self._started = 0.0
@@ -74,8 +78,8 @@ class Coordinator:
     async def run(self, stop: asyncio.Event) -> None:
         node, keys = self.node, self.keys
         node.subscribe(keys.vision_objects("*"), self.vision.on_objects)
-        node.subscribe(keys.arm_state, self._on_arm_state)
-        node.subscribe(keys.hand_state, self._on_hand_state)
+        self._arm_state = node.keep_latest(keys.arm_state)
+        self._hand_state = node.keep_latest(keys.hand_state)
         node.subscribe(keys.arm_event, self._on_device_event)
         node.subscribe(keys.hand_event, self._on_device_event)
         node.watch_alive(keys.alive("*"), self._on_alive)
@@ -96,20 +100,26 @@ class Coordinator:
 
     # -- inputs -------------------------------------------------------------------------
 
-    def _on_arm_state(self, _key: str, payload: bytes) -> None:
-        self.arm_state = decode_plain(payload)
-
-    def _on_hand_state(self, _key: str, payload: bytes) -> None:
-        # Kept undecoded: states arrive up to 100 times a second, a plan reads one.
-        self._hand_state = (time.monotonic(), payload)
+    @property
+    def arm_state(self) -> dict[str, Any] | None:
+        """The arm's latest state as published (None before the first, or if unreadable)."""
+        sample = None if self._arm_state is None else self._arm_state.latest
+        if sample is None:
+            return None
+        try:
+            state = decode_plain(sample.payload)
+        except msgspec.DecodeError:
+            return None
+        return state if isinstance(state, dict) else None
 
     def _hand_posture(self) -> np.ndarray | None:
         """The hand's joints as its latest state reports them (NaN: no known position), or
         None without a fresh state from a connected hand."""
-        if self._hand_state is None or time.monotonic() - self._hand_state[0] > HAND_STATE_STALE_S:
+        sample = None if self._hand_state is None else self._hand_state.latest
+        if sample is None or time.monotonic() - sample.received_at > HAND_STATE_STALE_S:
             return None
         try:
-            state = decode(self._hand_state[1], HandState)
+            state = decode(sample.payload, HandState)
         except BadRequest:
             return None
         return np.array(state.q, dtype=float) if state.connected else None

@@ -56,7 +56,11 @@ class SimulatedCamera:
         self.world_to_camera = invert_transform(cell.camera(camera))
         self._publisher = node.publisher(node.keys.vision_objects(camera))
         self._palm: np.ndarray | None = None
+        self._palm_from: tuple | None = None  # the arm state's fields the palm was computed from
         self._hand = node.keep_latest(node.keys.hand_state) if follow_hand else None
+        self._hand_q_of: tuple[int, np.ndarray | None] = (0, None)  # (sample count, joints)
+        # What the world last followed: at rest the states repeat, and nothing can change.
+        self._followed: tuple[np.ndarray | None, np.ndarray | None] | None = None
         if follow_hand:
             # The arm publishes a few states a second while it moves, about 30 at rest: each
             # one is a moment to grasp or let go at. The hand's ~90 a second are only read.
@@ -67,22 +71,38 @@ class SimulatedCamera:
             state = decode(payload, ArmState)
         except BadRequest:
             return  # a publication this camera cannot read changes nothing it sees
-        self._palm = palm_in_world(state, self.cell.tool)
+        palm_from = (state.connected, tuple(state.pose), tuple(state.tool))
+        if palm_from != self._palm_from:  # at rest the arm republishes the same pose ~30 times a second
+            self._palm, self._palm_from = palm_in_world(state, self.cell.tool), palm_from
         self._follow(time.time())
 
     def _hand_q(self) -> np.ndarray | None:
         sample = None if self._hand is None else self._hand.latest
         if sample is None:
             return None
+        if sample.count == self._hand_q_of[0]:
+            return self._hand_q_of[1]
         try:
             state = decode(sample.payload, HandState)
         except BadRequest:
-            return None
-        return np.array(state.q, dtype=float) if state.connected else None
+            q = None
+        else:
+            q = np.array(state.q, dtype=float) if state.connected else None
+        if q is not None and self._hand_q_of[1] is not None and np.array_equal(q, self._hand_q_of[1], equal_nan=True):
+            q = self._hand_q_of[1]  # the same joints: the same object, so the world sees no change
+        self._hand_q_of = (sample.count, q)
+        return q
 
     def _follow(self, t: float) -> None:
-        if self._hand is not None:
-            self.world.update(t, self._palm, self._hand_q())
+        if self._hand is None:
+            return
+        hand_q = self._hand_q()
+        # The same palm and joints as last time change nothing, unless the object moves on its own.
+        last = self._followed
+        if last is not None and last[0] is self._palm and last[1] is hand_q and not self.world.moving_mm:
+            return
+        self._followed = (self._palm, hand_q)
+        self.world.update(t, self._palm, hand_q)
 
     def object_in_world(self, t: float) -> np.ndarray:
         return self.world.pose(t)
