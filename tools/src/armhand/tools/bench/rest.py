@@ -12,12 +12,19 @@ together with the arm's and the hand's state rates as a subscriber receives them
 The goal (issue: CPU at rest) is at most 2 % of one core for each process, at the state
 rates the devices keep anyway (the rates are printed next to it: a server that publishes
 less would look cheaper for the wrong reason).
+
+Two stand-ins run in the same window (rest_floor): a bare asyncio process that polls a
+stand-in line (`cat`) and publishes at the hand server's state rate, and one following the
+hand's states with a callback that does nothing. They are what this machine charges for
+waking and for Zenoh at those rates before any armhand code runs: the floor under the hand
+server's figure and under a follower's.
 """
 
 from __future__ import annotations
 
 import asyncio
 import os
+import sys
 import time
 
 from armhand.cell.supervisor import Supervisor, start_simulated_cell
@@ -35,6 +42,7 @@ SETTLE_S = 3.0
 SETTLED_BELOW = 0.10
 SETTLE_LIMIT_S = 60.0
 GOAL_CPU_PERCENT = 2.0
+FLOOR_RATE_HZ = 100.0  # the hand server's default state rate
 _TICKS_PER_S = os.sysconf("SC_CLK_TCK")
 
 
@@ -55,6 +63,7 @@ async def _wait_connected(cell: Cell, timeout: float = 60.0) -> None:
 async def _measure(window_s: float, settle_s: float, prefix: str) -> dict:
     supervisor = Supervisor(prefix, log_level="warning")
     client: Cell | None = None
+    floors: dict[str, asyncio.subprocess.Process] = {}
     try:
         await start_simulated_cell(supervisor, with_vision=True, router_process=True)
         node = await open_node(prefix=prefix, connect=[supervisor.endpoint], multicast_scouting=False,
@@ -74,6 +83,8 @@ async def _measure(window_s: float, settle_s: float, prefix: str) -> dict:
         for device in counts:
             node.subscribe(node.keys.device_key(device, "state"), count(device))
         pids = {child.name: child.process.pid for child in supervisor.children if child.process is not None}
+        floors = await _start_floors(supervisor.endpoint, prefix)
+        pids.update({name: process.pid for name, process in floors.items()})
         settle_s = await _settle(pids, settle_s)
         counting = True
         before = {name: cpu_seconds(pid) for name, pid in pids.items()}
@@ -86,17 +97,39 @@ async def _measure(window_s: float, settle_s: float, prefix: str) -> dict:
     finally:
         if client is not None:
             client.close()
+        for process in floors.values():
+            process.terminate()
+            await process.wait()
         await supervisor.stop()
     rates = {device: n / elapsed for device, n in counts.items()}
     rows = []
     for name, pid in pids.items():
+        floor = name in floors
         rate_of = "arm" if name in ("arm", "sim cr1") else "hand" if name in ("hand", "sim ssc32") else None
         percent = 100.0 * (after[name] - before[name]) / elapsed
-        rows.append({"process": name, "pid": pid, "cpu_percent": percent, "goal_percent": GOAL_CPU_PERCENT,
-                     "met": percent <= GOAL_CPU_PERCENT,
-                     "states_per_s": rates[rate_of] if rate_of else None, "rate_of": rate_of})  # fmt: skip
+        rows.append({"process": name, "pid": pid, "cpu_percent": percent,
+                     "goal_percent": None if floor else GOAL_CPU_PERCENT,
+                     "met": None if floor else percent <= GOAL_CPU_PERCENT,
+                     "states_per_s": FLOOR_RATE_HZ if name == _PUBLISH_FLOOR else rates[rate_of] if rate_of else None,
+                     "rate_of": "puts" if name == _PUBLISH_FLOOR else "hand" if floor else rate_of,
+                     "floor": floor})  # fmt: skip
     return {"window_s": elapsed, "settle_s": settle_s, "cpu_tick_s": 1.0 / _TICKS_PER_S,
             "load_average": os.getloadavg(), "crashed": crashed, "rows": rows}  # fmt: skip
+
+
+_PUBLISH_FLOOR = "floor: publisher"
+_SUBSCRIBE_FLOOR = "floor: follower"
+
+
+async def _start_floors(endpoint: str, prefix: str) -> dict[str, asyncio.subprocess.Process]:
+    """The two stand-ins of rest_floor, connected to the cell's router."""
+    common = ("--connect", endpoint)
+    roles = {
+        _PUBLISH_FLOOR: ("publish", "--key", f"{prefix}/bench/floor", "--rate", str(FLOOR_RATE_HZ), *common),
+        _SUBSCRIBE_FLOOR: ("subscribe", "--key", f"{prefix}/hand/state", *common),
+    }
+    return {name: await asyncio.create_subprocess_exec(sys.executable, "-m", "armhand.tools.bench.rest_floor", *args)
+            for name, args in roles.items()}
 
 
 async def _settle(pids: dict[str, int], at_least_s: float) -> float:
@@ -123,12 +156,17 @@ def format_rows(report: dict) -> str:
             f"cell at rest (armhand up --sim, router as its own process), CPU over {report['window_s']:.1f} s "
             f"after {report['settle_s']:.1f} s of settling; resolution {tick_percent:.2f} % (one clock tick)"
         ),
-        f"{'process':<12} {'CPU % of a core':>16} {'goal':>7}  {'met':<4} {'states/s':>9}  state rate of",
+        f"{'process':<18} {'CPU % core':>10} {'goal':>7}  {'met':<4} {'states/s':>9}  state rate of",
     ]
     for r in report["rows"]:
         rate = f"{r['states_per_s']:.1f}" if r["states_per_s"] is not None else "-"
-        lines.append(f"{r['process']:<12} {r['cpu_percent']:>16.2f} {'<= ' + format(r['goal_percent'], 'g'):>7}  "
-                     f"{'yes' if r['met'] else 'NO':<4} {rate:>9}  {r['rate_of'] or '-'}")  # fmt: skip
+        goal = "-" if r["goal_percent"] is None else "<= " + format(r["goal_percent"], "g")
+        met = "-" if r["met"] is None else "yes" if r["met"] else "NO"
+        lines.append(f"{r['process']:<18} {r['cpu_percent']:>10.2f} {goal:>7}  {met:<4} {rate:>9}  "
+                     f"{r['rate_of'] or '-'}")
+    lines.append("floor: bare asyncio + Zenoh stand-ins, no armhand code (publisher: a poll through a pipe to "
+                 "`cat` and a put, at the hand's state rate; follower: receives the hand's states, callback does "
+                 "nothing)")
     if report["crashed"]:
         lines.append("crashed during the run: " + ", ".join(report["crashed"]))
     return "\n".join(lines)
