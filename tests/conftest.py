@@ -3,6 +3,7 @@ worker or start a test early, and a free loopback Zenoh endpoint."""
 
 from __future__ import annotations
 
+import contextlib
 import os
 import shutil
 import tempfile
@@ -13,6 +14,7 @@ import pytest
 from tests.fixtures.zenoh_helpers import free_port
 
 ROLE_VENVS_ENV = "ARMHAND_ROLE_VENVS"
+ROLE_TAG_FILE_ENV = "ARMHAND_ROLE_TAG_FILE"  # tests/install/roles.py: one venv tag for the run
 
 # Marker -> xdist group (`--dist loadgroup` runs one group on one worker, in turn). `cell`:
 # tests that start a whole cell (router, simulators, every service as a process) and time what
@@ -29,15 +31,18 @@ LONG_MARKER = "long"
 
 
 def pytest_configure(config):
-    """The `long` marker; one directory of role venvs (tests/install/roles.py) for the whole
-    run: named here, in the controlling process, so every xdist worker (started after this)
-    shares it."""
+    """The `long` marker; one directory of role venvs (tests/install/roles.py) and one file
+    for their tag for the whole run: named here, in the controlling process, so every xdist
+    worker (started after this) shares them."""
     config.addinivalue_line("markers", f"{LONG_MARKER}: takes tens of seconds alone; started early in a run")
     if not hasattr(config, "workerinput"):
         _compile_kernels_once()
     if not hasattr(config, "workerinput") and ROLE_VENVS_ENV not in os.environ:
         os.environ[ROLE_VENVS_ENV] = os.path.join(tempfile.gettempdir(), f"armhand-roles-{uuid.uuid4().hex[:12]}")
         config._armhand_role_venvs = os.environ[ROLE_VENVS_ENV]
+    if not hasattr(config, "workerinput") and ROLE_TAG_FILE_ENV not in os.environ:
+        os.environ[ROLE_TAG_FILE_ENV] = os.path.join(tempfile.gettempdir(), f"armhand-role-tag-{uuid.uuid4().hex[:12]}")
+        config._armhand_role_tag_file = os.environ[ROLE_TAG_FILE_ENV]
 
 
 def _compile_kernels_once() -> None:
@@ -55,6 +60,12 @@ def pytest_unconfigure(config):
     if made:
         shutil.rmtree(made, ignore_errors=True)
         os.environ.pop(ROLE_VENVS_ENV, None)
+    tag_file = getattr(config, "_armhand_role_tag_file", None)
+    if tag_file:
+        for path in (tag_file, tag_file + ".lock"):
+            with contextlib.suppress(FileNotFoundError):
+                os.remove(path)
+        os.environ.pop(ROLE_TAG_FILE_ENV, None)
 
 
 def pytest_collection_modifyitems(config, items):

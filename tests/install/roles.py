@@ -17,7 +17,8 @@ it in ARMHAND_ROLE_VENVS before the workers start and removes it at the end); fi
 make each venv built once by whichever worker asks first. Outside pytest a directory of
 this process is made and removed at exit. Set ARMHAND_ROLE_VENVS yourself to keep the venvs
 between runs: wheels and venvs are named by a hash of the sources and pyprojects, so a
-changed tree gets new ones (old ones stay until you remove the directory)."""
+changed tree gets new ones (old ones stay until you remove the directory). Within one run the
+hash is the one taken first (tests/conftest.py names the file that holds it)."""
 
 from __future__ import annotations
 
@@ -40,6 +41,8 @@ import pytest
 ROOT = Path(__file__).resolve().parents[2]
 SYSTEM_PYTHON = Path("/usr/bin/python3")
 ROOT_ENV = "ARMHAND_ROLE_VENVS"
+# A file naming the run's one tag (tests/conftest.py names it before the workers start).
+TAG_FILE_ENV = "ARMHAND_ROLE_TAG_FILE"
 
 # What each host installs (README and deploy/README say the same).
 ROLES: dict[str, tuple[str, ...]] = {
@@ -172,8 +175,22 @@ def _tag() -> str:
     global _fingerprint
     with _lock:
         if _fingerprint is None:
-            _fingerprint = source_fingerprint()
+            shared = os.environ.get(TAG_FILE_ENV)
+            _fingerprint = _run_tag(Path(shared)) if shared else source_fingerprint()
         return _fingerprint
+
+
+def _run_tag(path: Path) -> str:
+    """The tag of the whole run: the first process to ask hashes the tree, the others read
+    it. Each xdist worker hashing for itself gave a worker that first asked late in the run
+    another tag whenever the tree had changed meanwhile (an edit in the checkout during a
+    run), and with it a second build of every venv."""
+    with _FileLock(path.with_name(path.name + ".lock")):
+        if path.exists():
+            return path.read_text().strip()
+        tag = source_fingerprint()
+        path.write_text(tag)
+        return tag
 
 
 def _build_wheels(target: Path, log: Path) -> None:

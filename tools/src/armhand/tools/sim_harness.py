@@ -15,7 +15,8 @@ from armhand.arm.simulator.cr1_simulator import CR1Simulator
 from armhand.cell.supervisor import Supervisor
 from armhand.client.cell import Cell
 from armhand.client.connection import open_node
-from armhand.hand.simulator import Ssc32Simulator
+from armhand.hand.calibration_file import default_calibration
+from armhand.hand.simulator import Ssc32Model, Ssc32Simulator
 
 
 class SimulatedCellHarness:
@@ -32,18 +33,25 @@ class SimulatedCellHarness:
         return {"arm": self.supervisor.workdir / "cr1", "hand": self.supervisor.workdir / "ssc32"}
 
     async def __aenter__(self) -> SimulatedCellHarness:
-        await self.cr1.start()
-        await self.ssc32.start()
-        await self.supervisor.start_router()
-        spawns = []
-        for service in self.services:
-            port = self.ports.get(service)
-            spawns.append(self.supervisor.spawn(service, "serve", service, *(["--port", str(port)] if port else [])))
-        await asyncio.gather(*spawns)
-        await self.supervisor.wait_alive(list(self.services))
-        self.client = Cell(await open_node(prefix=self.supervisor.prefix, connect=[self.supervisor.endpoint],
-                                           multicast_scouting=False, mode="client", name="harness"))
-        await self.wait_connected()
+        try:
+            await self.cr1.start()
+            await self.ssc32.start()
+            await self.supervisor.start_router()
+            spawns = []
+            for service in self.services:
+                port = self.ports.get(service)
+                spawns.append(self.supervisor.spawn(service, "serve", service,
+                                                    *(["--port", str(port)] if port else [])))
+            await asyncio.gather(*spawns)
+            await self.supervisor.wait_alive(list(self.services))
+            self.client = Cell(await open_node(prefix=self.supervisor.prefix, connect=[self.supervisor.endpoint],
+                                               multicast_scouting=False, mode="client", name="harness"))
+            await self.wait_connected()
+        except BaseException:
+            # `async with` does not exit what failed to enter: services already spawned would
+            # outlive the caller (and keep polling their ptys).
+            await self.__aexit__()
+            raise
         return self
 
     async def wait_connected(self, timeout: float = 30.0) -> None:
@@ -60,6 +68,11 @@ class SimulatedCellHarness:
         await self.supervisor.stop()
         await self.ssc32.stop()
         await self.cr1.stop()
+
+    def power_cycle_hand(self) -> None:
+        """The SSC-32 board loses its power and comes back under a live USB link: every
+        servo's pulse off, no position known (the hand server sees it at its next poll)."""
+        self.ssc32.model = Ssc32Model(default_calibration().own_speed_us_per_s(), version=self.ssc32.model.version)
 
     def arm_motions(self) -> list[tuple[float, float]]:
         """(start, end) on the loop clock of each arm motion the controller ran."""

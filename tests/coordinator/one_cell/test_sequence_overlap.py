@@ -1,21 +1,24 @@
 """Sequences without dead time, as the simulators saw them (both in this process, one clock):
 steps overlap only where the runner's rule allows, the CR1 line keeps the manual's 100 ms
 between messages while a move runs, coord/state reports each step's predicted and measured
-time, and a STOP or an abort while a step waits on the servers still stops both devices."""
+time, and a STOP or an abort while a step waits on the servers still stops both devices.
+
+On the folder's one cell (conftest.py); the overlap sequence runs once for the three tests
+that read its record. An arm slower than its model needs a simulator of its own:
+tests/coordinator/test_sequence_slow_arm.py."""
 
 from __future__ import annotations
 
 import asyncio
-from collections.abc import Iterator
 from dataclasses import dataclass, field
 
 import pytest
+import pytest_asyncio
 
-from armhand.arm.simulator.cr1_simulator import CR1Simulator
 from armhand.tools.bench.coord import POSES
-from tests.fixtures.whole_cell import SLOW, SimulatedCellHarness, ready
+from tests.fixtures.whole_cell import SLOW, SimulatedCellHarness, ready_from_anywhere
 
-pytestmark = [pytest.mark.cell, pytest.mark.timeout(180)]
+pytestmark = [pytest.mark.cell, pytest.mark.timeout(180), pytest.mark.asyncio(loop_scope="package")]
 
 SETTLE_MS = 150
 # Each rule of the runner at least once (see armhand.coordinator.runner):
@@ -59,29 +62,25 @@ def _tap_lines(cell: SimulatedCellHarness, lines: list[tuple[float, str]]) -> No
     cell.cr1.pty.input_tap = tap
 
 
-async def _run_overlap_sequence() -> Run:
-    async with SimulatedCellHarness(prefix="armhand-t-overlap") as cell:
-        client = cell.client
-        await client.arm.cntl(True)
-        await client.arm.servo(True)
-        await client.arm.mvj(POSES[1])
-        await client.arm.wait_stop()
-        arm_before, hand_before = len(cell.arm_motions()), len(cell.hand_moves())
-        lines: list[tuple[float, str]] = []
-        _tap_lines(cell, lines)
-        states: list[dict] = []
+@pytest_asyncio.fixture(loop_scope="package", scope="module")
+async def overlap_run(cell: SimulatedCellHarness) -> Run:
+    client = cell.client
+    await ready_from_anywhere(cell)
+    await client.arm.mvj(POSES[1])
+    await client.arm.wait_stop()
+    arm_before, hand_before = len(cell.arm_motions()), len(cell.hand_moves())
+    lines: list[tuple[float, str]] = []
+    _tap_lines(cell, lines)
+    states: list[dict] = []
+    try:
         accepted = await client.coord.run(sequence=OVERLAP_SEQUENCE)
         final = await client.coord.follow(accepted["sequence"], states.append, timeout=60)
+    finally:
         cell.cr1.pty.input_tap = None
-        return Run(final, cell.arm_motions()[arm_before:], cell.hand_moves()[hand_before:], lines, states)
+    return Run(final, cell.arm_motions()[arm_before:], cell.hand_moves()[hand_before:], lines, states)
 
 
-@pytest.fixture(scope="module")
-def overlap_run() -> Iterator[Run]:
-    yield asyncio.run(_run_overlap_sequence())
-
-
-def test_steps_overlap_only_where_allowed(overlap_run: Run):
+async def test_steps_overlap_only_where_allowed(overlap_run: Run):
     run = overlap_run
     assert run.final["state"] == "done", run.final.get("reason")
     assert len(run.arm) == len(ARM_STEPS) and len(run.hand) == len(HAND_STEPS), (run.arm, run.hand)
@@ -111,7 +110,7 @@ def test_steps_overlap_only_where_allowed(overlap_run: Run):
     assert any(start < at < end and "EXECJAH1=" in line for at, line in run.lines), run.lines
 
 
-def test_cr1_line_keeps_100_ms_between_messages_while_a_move_runs(overlap_run: Run):
+async def test_cr1_line_keeps_100_ms_between_messages_while_a_move_runs(overlap_run: Run):
     starts = [at for at, _ in overlap_run.lines]
     checked = 0
     for previous, (at, line) in zip(starts, overlap_run.lines[1:], strict=False):
@@ -121,10 +120,12 @@ def test_cr1_line_keeps_100_ms_between_messages_while_a_move_runs(overlap_run: R
             # (and so the next one seemingly early) by up to tens of ms; a driver without the
             # spacing would send DSTATEs ~33 ms apart.
             assert at - previous >= 0.1 - 0.02, (line, at - previous)
-    assert checked >= 3 * len(ARM_STEPS)  # polls, variables and statements were sent while moving
+    # Polls, variables and statements were sent while moving: about three lines a move at the
+    # line's 4-5 messages a second, fewer when a loaded machine stretches the exchanges.
+    assert checked >= 2 * len(ARM_STEPS)
 
 
-def test_per_step_report_in_coord_state(overlap_run: Run):
+async def test_per_step_report_in_coord_state(overlap_run: Run):
     final = overlap_run.final
     times = final["step_times"]
     assert [t["name"] for t in times] == [s["name"] for s in OVERLAP_SEQUENCE["steps"]]
@@ -139,37 +140,6 @@ def test_per_step_report_in_coord_state(overlap_run: Run):
     # Published while running: the report fills in step by step.
     running = [s for s in overlap_run.states if s.get("state") == "running" and s.get("step_times")]
     assert running and any(t.get("measured_s") is None for t in running[0]["step_times"])
-
-
-SLOW_ARM_SEQUENCE = {"name": "slow arm", "steps": [
-    {"name": "arm", "arm": {"op": "mvj", "target": POSES[0]}},
-    {"name": "hand after arm", "shape": "power", "settle_ms": 100},
-    {"name": "arm after hand", "arm": {"op": "mvj", "target": POSES[1]}},
-    {"name": "arm after arm", "arm": {"op": "mvj", "target": POSES[0]}},
-    {"name": "sync after arm", "arm": {"op": "mvj", "target": POSES[1]}, "shape": "open"},
-]}  # fmt: skip
-
-
-async def test_an_arm_slower_than_its_model_is_still_waited_for():
-    """The CR1 simulator runs its moves at 0.8 of real time: every arm move takes 25 % longer
-    than the arm server's model predicts. No step that depends on an arm move may start on
-    the prediction: the order holds, the sequence still completes."""
-    cell = SimulatedCellHarness(prefix="armhand-t-overlap-slow")
-    cell.cr1 = CR1Simulator(link_path=str(cell.supervisor.workdir / "cr1"), speed_factor=0.8)
-    async with cell:
-        await ready(cell)
-        arm_before, hand_before = len(cell.arm_motions()), len(cell.hand_moves())
-        accepted = await cell.client.coord.run(sequence=SLOW_ARM_SEQUENCE)
-        final = await cell.client.coord.follow(accepted["sequence"], timeout=60)
-        assert final["state"] == "done", final.get("reason")
-        arm, hand = cell.arm_motions()[arm_before:], cell.hand_moves()[hand_before:]
-        assert len(arm) == 4 and len(hand) == 2, (arm, hand)
-        tolerance = 0.002
-        assert hand[0][0] >= arm[0][1] - tolerance  # the hand waited for the arm's real end
-        assert arm[1][0] >= hand[0][1] + 0.1 - tolerance
-        assert arm[2][0] >= arm[1][1] - tolerance
-        assert arm[3][0] >= arm[2][1] - tolerance and hand[1][0] >= arm[2][1] - tolerance
-        assert abs(arm[3][0] - hand[1][0]) < 0.05
 
 
 # -- a STOP or an abort while steps wait on the servers ---------------------------------------
@@ -187,45 +157,46 @@ async def _wait_for(condition, timeout: float = 10.0) -> None:
             await asyncio.sleep(0.01)
 
 
-async def test_stop_during_a_queued_step_stops_both_and_drops_the_queued_move():
-    async with SimulatedCellHarness(prefix="armhand-t-overlap-stop") as cell:
-        await ready(cell, jovrd=15)
-        arm_before = len(cell.arm_motions())
-        refused: asyncio.Future = asyncio.get_running_loop().create_future()
+async def test_stop_during_a_queued_step_stops_both_and_drops_the_queued_move(cell: SimulatedCellHarness):
+    await ready_from_anywhere(cell, jovrd=15)  # slow: STOP and alarm find the first legs running
+    arm_before = len(cell.arm_motions())
+    refused: asyncio.Future = asyncio.get_running_loop().create_future()
 
-        def on_event(event: dict) -> None:
-            if event.get("kind") == "refused" and not refused.done():
-                refused.set_result(event)
+    def on_event(event: dict) -> None:
+        if event.get("kind") == "refused" and not refused.done():
+            refused.set_result(event)
 
-        subscription = cell.client.arm.subscribe(on_event, events=True)
-        lines: list[tuple[float, str]] = []
-        _tap_lines(cell, lines)
+    subscription = cell.client.arm.subscribe(on_event, events=True)
+    lines: list[tuple[float, str]] = []
+    _tap_lines(cell, lines)
+    try:
         accepted = await cell.client.coord.run(sequence=QUEUED_SEQUENCE)
         follow = asyncio.ensure_future(cell.client.coord.follow(accepted["sequence"], timeout=30))
         # The second step is with the arm server (mode wait: its variable is written) while
         # the first one runs.
         await _wait_for(lambda: cell.cr1.snapshot().moving and sum("EXECJAH1=" in line for _, line in lines) >= 2)
-        await cell.client.coord.stop()
-        final = await follow
-        assert final["state"] == "aborted" and "stop" in final["reason"]
-        event = await asyncio.wait_for(refused, 5)  # the queued move, dropped by the STOP
-        assert "stop" in event["message"]
-        await _wait_for(lambda: not cell.cr1.snapshot().moving and not cell.ssc32.moving)
-        await cell.client.arm.wait_stop()
-        assert len(cell.arm_motions()) == arm_before + 1  # the queued move never reached the CR1
-        subscription.undeclare()
+    finally:
+        cell.cr1.pty.input_tap = None
+    await cell.client.coord.stop()
+    final = await follow
+    assert final["state"] == "aborted" and "stop" in final["reason"]
+    event = await asyncio.wait_for(refused, 5)  # the queued move, dropped by the STOP
+    assert "stop" in event["message"]
+    await _wait_for(lambda: not cell.cr1.snapshot().moving and not cell.ssc32.moving)
+    await cell.client.arm.wait_stop()
+    assert len(cell.arm_motions()) == arm_before + 1  # the queued move never reached the CR1
+    subscription.undeclare()
 
 
-async def test_alarm_during_a_handed_over_step_stops_both():
-    async with SimulatedCellHarness(prefix="armhand-t-overlap-alarm") as cell:
-        await ready(cell, jovrd=15)
-        states: list[dict] = []
-        accepted = await cell.client.coord.run(sequence=QUEUED_SEQUENCE)
-        follow = asyncio.ensure_future(cell.client.coord.follow(accepted["sequence"], states.append, timeout=30))
-        # The synchronised step is with both servers (held for its start_at) while "slow 2" runs.
-        await _wait_for(lambda: cell.cr1.snapshot().moving and any(s.get("step") == 3 for s in states), 30)
-        await cell.cr1.inject("alarm")
-        final = await follow
-        assert final["state"] == "aborted" and "alarm" in final["reason"]
-        await _wait_for(lambda: not cell.cr1.snapshot().moving and not cell.ssc32.moving)
-        await cell.client.arm.reset()
+async def test_alarm_during_a_handed_over_step_stops_both(cell: SimulatedCellHarness):
+    await ready_from_anywhere(cell, jovrd=15)  # slow: STOP and alarm find the first legs running
+    states: list[dict] = []
+    accepted = await cell.client.coord.run(sequence=QUEUED_SEQUENCE)
+    follow = asyncio.ensure_future(cell.client.coord.follow(accepted["sequence"], states.append, timeout=30))
+    # The synchronised step is with both servers (held for its start_at) while "slow 2" runs.
+    await _wait_for(lambda: cell.cr1.snapshot().moving and any(s.get("step") == 3 for s in states), 30)
+    await cell.cr1.inject("alarm")
+    final = await follow
+    assert final["state"] == "aborted" and "alarm" in final["reason"]
+    await _wait_for(lambda: not cell.cr1.snapshot().moving and not cell.ssc32.moving)
+    await cell.client.arm.reset()

@@ -1,6 +1,6 @@
 """The coordinator against the real services (processes) and the simulators (this process):
-one cell for the module's tests, each of which starts by making the arm ready (or sets the
-cell up as it needs), so none depends on what an earlier one left. The simulated camera
+the folder's one cell (conftest.py), each test starting by making the arm ready (or setting
+the cell up as it needs), so none depends on what an earlier one left. The simulated camera
 runs in this process too, one per test that needs it, seeing a cube at its first place."""
 
 from __future__ import annotations
@@ -22,21 +22,14 @@ from armhand.runtime import Refused
 from armhand.schemas import decode
 from armhand.schemas.vision import VisionObjects
 from armhand.tools.bench.coord import POSES, measure_sync
-from tests.fixtures.whole_cell import SimulatedCellHarness, slow_sequence
-from tests.fixtures.whole_cell import ready as _ready
+from tests.fixtures.whole_cell import SimulatedCellHarness, ready_from_anywhere, slow_sequence
 from tests.fixtures.whole_cell import wait_moving as _wait_moving
 
-pytestmark = [pytest.mark.cell, pytest.mark.timeout(120), pytest.mark.asyncio(loop_scope="module")]
+pytestmark = [pytest.mark.cell, pytest.mark.timeout(120), pytest.mark.asyncio(loop_scope="package")]
 CELL = load_cell_config()
 
 
-@pytest_asyncio.fixture(loop_scope="module", scope="module")
-async def cell() -> AsyncIterator[SimulatedCellHarness]:
-    async with SimulatedCellHarness(prefix="armhand-t-cell") as harness:
-        yield harness
-
-
-@pytest_asyncio.fixture(loop_scope="module")
+@pytest_asyncio.fixture(loop_scope="package")
 async def camera(cell: SimulatedCellHarness) -> AsyncIterator[tuple[SimulatedCamera, list[np.ndarray]]]:
     """A simulated camera seeing the cube at its first place, and the cube's world poses as
     the client receives its detections (in order)."""
@@ -66,8 +59,7 @@ async def camera(cell: SimulatedCellHarness) -> AsyncIterator[tuple[SimulatedCam
 
 
 async def test_synchronised_steps_start_and_end_together(cell: SimulatedCellHarness):
-    await cell.client.arm.cntl(True)
-    await cell.client.arm.jovrd(100)  # an earlier test may have slowed the joints down
+    await ready_from_anywhere(cell)  # full joint override; the palm clear of the table
     starts, ends = await measure_sync(cell, 4)
     # Without start_at the hand would lead by a whole JPOSF poll (~0.1 s) or more.
     assert np.all(np.abs(starts) < 0.05), starts
@@ -75,18 +67,20 @@ async def test_synchronised_steps_start_and_end_together(cell: SimulatedCellHarn
 
 
 async def test_stop_aborts_and_both_devices_stop(cell: SimulatedCellHarness):
-    await _ready(cell, jovrd=15)
+    await ready_from_anywhere(cell, jovrd=15)
     accepted = await cell.client.coord.run(sequence=slow_sequence("stoppable"))
     await _wait_moving(cell)
     await cell.client.coord.stop()
     final = await cell.client.coord.follow(accepted["sequence"], timeout=10)
     assert final["state"] == "aborted" and "stop" in final["reason"]
-    await asyncio.sleep(0.5)  # the CR1 decelerates over its ACCEL time
-    assert not cell.cr1.snapshot().moving and not cell.ssc32.moving
+    # Both stand still within the CR1's deceleration (its ACCEL time) and the hand's stop.
+    async with asyncio.timeout(0.5):
+        while cell.cr1.snapshot().moving or cell.ssc32.moving:
+            await asyncio.sleep(0.01)
 
 
 async def test_device_refusal_mid_sequence_aborts_with_the_reason(cell: SimulatedCellHarness):
-    await _ready(cell)
+    await ready_from_anywhere(cell)
     sequence = {"name": "refused", "steps": [
         {"arm": {"op": "mvj", "target": POSES[1]}, "shape": "power"},
         {"name": "release control", "arm": {"op": "cntl", "on": False}},
@@ -100,7 +94,7 @@ async def test_device_refusal_mid_sequence_aborts_with_the_reason(cell: Simulate
 
 
 async def test_whole_sequence_is_refused_before_any_move(cell: SimulatedCellHarness):
-    await _ready(cell)
+    await ready_from_anywhere(cell)
     moves_before = len(cell.arm_motions()), len(cell.hand_moves())
     bad = {
         "name": "bad",
@@ -113,28 +107,13 @@ async def test_whole_sequence_is_refused_before_any_move(cell: SimulatedCellHarn
     assert (len(cell.arm_motions()), len(cell.hand_moves())) == moves_before
 
 
-async def _ready_for_a_pick(cell: SimulatedCellHarness) -> None:
-    """Ready from wherever an earlier test left the arm. A pick ends with the palm low over
-    the table and the hand open: from there a joint move to the ready joints would sweep the
-    little finger through the table (the arm refuses it), so the palm goes straight up first."""
-    arm = cell.client.arm
-    await arm.cntl(True)
-    await arm.servo(True)
-    state = await arm.state()
-    if any(state["tool"]):  # the palm TOOL a pick sets
-        x, y, _z, a, b, c = state["pose"]
-        await arm.mvs([x, y, 350.0, a, b, c])
-        await arm.wait_stop()
-    await _ready(cell)
-
-
 def _placed_within(poses: list[np.ndarray], place: tuple[float, ...], mm: float) -> bool:
     return bool(np.linalg.norm(poses[-1][:3, 3] - np.array(place[:3])) <= mm)
 
 
 async def test_the_pick_carries_the_cube_to_its_place_and_vision_confirms_it(cell, camera):
     simulated, seen = camera
-    await _ready_for_a_pick(cell)
+    await ready_from_anywhere(cell)
     accepted = await cell.client.coord.run(name="pick")
     final = await cell.client.coord.follow(accepted["sequence"], timeout=60)
     assert final["state"] == "done", final.get("reason")
@@ -149,7 +128,7 @@ async def test_the_pick_carries_the_cube_to_its_place_and_vision_confirms_it(cel
 
 async def test_a_cube_put_down_off_its_place_fails_the_pick_naming_the_distance(cell, camera):
     simulated, seen = camera
-    await _ready_for_a_pick(cell)
+    await ready_from_anywhere(cell)
     assert simulated.world.held_with is None
     # The arm puts the cube down 25 mm along x from where the check expects it.
     off = (CELL.place[0] + 25.0, *CELL.place[1:])
