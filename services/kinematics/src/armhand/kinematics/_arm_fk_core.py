@@ -4,8 +4,9 @@ slower, while a service's kernels are still loading in the background (see RV2A.
 formula for both.
 
 numba's cache checks only the source file of the kernel it caches: after editing this file,
-touch _arm_fk_kernels.py too (or clear the cache), as for every helper a kernel calls from
-another module. See _arm_params for the parameter layout.
+touch _arm_fk_kernels.py and _arm_pose_cfuncs.py too (or clear the cache), as for every
+helper a kernel calls from another module (tests/kinematics/test_single_pose_calls.py fails
+if the single-pose cfunc kept an old formula). See _arm_params for the parameter layout.
 """
 
 from __future__ import annotations

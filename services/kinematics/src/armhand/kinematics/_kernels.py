@@ -43,26 +43,61 @@ def kernels(name: str) -> ModuleType:
     return module
 
 
+# Optional imports of numba's that our kernels never need, hidden while numba loads (see
+# import_numba): scipy (its BLAS, for np.dot and friends in kernels) and yaml (to read a
+# `.numba_config.yaml` in the working directory; numba's settings come from NUMBA_*
+# variables here, as in the systemd units).
+_HIDDEN_WHILE_NUMBA_LOADS = ("scipy", "yaml")
+
+
 def import_numba() -> None:
-    """Import numba without letting it import scipy, where scipy is installed but not loaded.
+    """Import numba without letting it import scipy or yaml, where they are installed but
+    not loaded.
 
     numba probes scipy's BLAS when it loads (numba.np.arraymath), to offer np.dot and
     friends in kernels: half a second of CPU here, for an import our kernels never use (they
-    are scalar code). A lab installation has no scipy; a development environment does (the
-    peer libraries of the benchmarks bring it), and this keeps the two alike. A process that
-    imported scipy already keeps it, and numba's BLAS with it."""
-    if "numba" in sys.modules or "scipy" in sys.modules:
+    are scalar code); its settings module imports yaml for an optional config file (~20 ms).
+    A lab installation has neither; a development environment does (the peer libraries of
+    the benchmarks and the ROS tools bring them), and this keeps the two alike. A module
+    this process imported already stays (and numba uses it, as it would have)."""
+    if "numba" in sys.modules:
         return
     with _numba_import_lock:
         if "numba" in sys.modules:
             return
-        sys.modules["scipy"] = None  # type: ignore[assignment]  # `import scipy` raises ImportError
+        hidden = [name for name in _HIDDEN_WHILE_NUMBA_LOADS if name not in sys.modules]
+        for name in hidden:
+            sys.modules[name] = None  # type: ignore[assignment]  # `import <name>` raises ImportError
         try:
             importlib.import_module("numba")
             importlib.import_module("numba.np.arraymath")
         finally:
-            if sys.modules.get("scipy", 0) is None:
-                del sys.modules["scipy"]
+            for name in hidden:
+                if sys.modules.get(name, 0) is None:
+                    del sys.modules[name]
+        _leave_out_unused_extensions()
+
+
+# numba's implementations of np.random and np.polynomial: numba imports them and registers
+# every function they implement the first time it loads or compiles any kernel (its
+# target's `refresh`): ~0.06 CPU s at each kernel user's start. No kernel of ours calls them
+# (scalar math on plain arrays), so a process that imports numba through here gets empty
+# modules under those names: numba then registers nothing for them. A kernel that did call
+# one would fail to compile with numba's typing error (an unknown function), at once and in
+# every test run (the suite compiles every kernel at its start), never silently. A module
+# some other code imported before numba is left as it is. (Its typed containers cannot be
+# left out that way: numba's typing of any class constant imports numba.typed.Dict.)
+_UNUSED_EXTENSIONS = (
+    "numba.np.random", "numba.np.random.generator_core", "numba.np.random.generator_methods",
+    "numba.np.random.legacy",
+    "numba.np.polynomial", "numba.np.polynomial.polynomial_core", "numba.np.polynomial.polynomial_functions",
+)
+
+
+def _leave_out_unused_extensions() -> None:
+    for name in _UNUSED_EXTENSIONS:
+        if name not in sys.modules:
+            sys.modules[name] = ModuleType(name, "left out: no armhand kernel uses it (armhand.kinematics._kernels)")
 
 
 def ready(name: str, kernel: str):

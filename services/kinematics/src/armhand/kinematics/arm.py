@@ -73,6 +73,11 @@ class RV2A:
         self._fk_entry = None
         self._ik_entry = None
         self._ik_xyzabc_entry = None
+        # Faster still, where the C call adapter could be built (_pose_calls): the same
+        # kernels, called with the input array (and another frame's K); None for inputs they
+        # do not take. With them, the numba entry points are not loaded.
+        self._fk_call = None
+        self._ik_call = None
         self._loader: threading.Thread | None = None
 
     @classmethod
@@ -144,10 +149,28 @@ class RV2A:
         Until then a single-pose FK is answered uncompiled; IK loads them on first use."""
         self._single_pose_entries()
 
+    def single_pose_route(self) -> str:
+        """Which way a single pose (default TOOL and BASE) runs now, for benchmarks and
+        diagnostics: through the C call adapter, numba's entry points, or uncompiled."""
+        if self._fk_call is not None:
+            return "compiled kernels through the C call adapter"
+        if self._fk_entry is not None:
+            return "compiled kernels through numba's entry points (no C compiler to build the adapter)"
+        return "uncompiled (kernels not loaded yet)"
+
     def _single_pose_entries(self) -> None:
-        """Load the single-pose kernels and keep their entry points for the exact argument
-        types the fast paths check for (float64 (6,) of any strides for FK; C-contiguous
-        (4, 4) / (6,) for IK; the K vector)."""
+        """Load the single-pose kernels: through the C adapter where it can be built
+        (_pose_calls), else as numba entry points for the exact argument types the fast
+        paths check for (float64 (6,) of any strides for FK; C-contiguous (4, 4) / (6,) for
+        IK; the K vector)."""
+        from ._pose_calls import single_pose_calls  # here: its build tools are not for every import
+
+        calls = single_pose_calls(self._fk_vector, self._ik_vector)
+        if calls is not None:
+            # The entry points would serve no call then: not loading them saves ~10-18 ms of
+            # a start, about what the adapter's kernel costs to load.
+            self._fk_call, self._ik_call = calls
+            return
         fk_kernels, ik_kernels = kernels("_arm_fk_kernels"), kernels("_arm_ik_kernels")
         K, q, T, out = self._default_frames.fk_vector, np.zeros(6), np.eye(4), np.empty((8, 6))
         self._ik_xyzabc_entry = entry_point(ik_kernels.ik_one_xyzabc_into, q, K, out)
@@ -174,9 +197,15 @@ class RV2A:
         self, q: ArrayLike, tool: ArrayLike | None = None, base: ArrayLike | None = None
     ) -> tuple[FloatArray, int] | tuple[FloatArray, NDArray[np.int64]]:
         """Tool pose(s) in the world and FL1: q (6,) -> ((4, 4), int); (N, 6) -> ((N, 4, 4), (N,))."""
-        # The single-pose fast path first, in as few Python operations as it takes (the
-        # entry point reads q with its strides, so any float64 (6,) will do; reading
-        # `q.strides` alone would cost more than the checks here).
+        # The single-pose fast paths first, in as few Python operations as they take: the C
+        # adapter checks q itself (None: not a float64 (6,) ndarray); the numba entry point
+        # reads q with its strides, so any float64 (6,) will do (reading `q.strides` alone
+        # would cost more than the checks here).
+        call = self._fk_call
+        if call is not None and tool is None and base is None:
+            result = call(q)
+            if result is not None:
+                return result
         entry = self._fk_entry
         if (type(q) is _ndarray and q.dtype is _F64 and q.ndim == 1 and len(q) == 6
                 and entry is not None and tool is None and base is None):
@@ -185,6 +214,10 @@ class RV2A:
         q = np.asarray(q, dtype=np.float64)
         if q.shape == (6,):
             K = self.frames(tool, base).fk_vector
+            if call is not None:
+                result = call(q, K)  # q is a float64 ndarray now: taken
+                if result is not None:
+                    return result
             T = np.empty(_POSE_SHAPE)
             if self._fk_entry is None:
                 # No compiled FK yet: the same formula uncompiled (tens of microseconds) while
@@ -230,6 +263,11 @@ class RV2A:
         q5 = 0 exactly is a FLIP posture (NON-FLIP needs q5 > 0), and at |q5| below ~1e-14
         deg the pose cannot tell the two apart.
         """
+        call = self._ik_call
+        if call is not None and tool is None and base is None:
+            out = call(target)  # None unless a float64 (4, 4) or (6,) ndarray (see fk)
+            if out is not None:
+                return out
         if type(target) is _ndarray and target.dtype is _F64 and tool is None and base is None:
             # Single-pose fast paths (see fk): a C-contiguous (4, 4) or (6,).
             strides = target.strides
@@ -244,16 +282,22 @@ class RV2A:
         arr = np.asarray(target, np.float64)
         shape = arr.shape
         if shape == (4, 4) or shape == (6,):
-            if self._ik_entry is None and not warming():
+            if self._ik_call is None and self._ik_entry is None and not warming():
                 self._single_pose_entries()
             arr = np.ascontiguousarray(arr)
+            K = self.frames(tool, base).ik_vector
+            call = self._ik_call
+            if call is not None:
+                solutions = call(arr, K)  # a float64 ndarray now: taken
+                if solutions is not None:
+                    return solutions
             out = np.empty(_SOLUTIONS_SHAPE)
             if self._ik_entry is None:  # kernels still loading in another thread: uncompiled
                 plain_ik = kernels("_arm_ik_kernels")
                 solve = plain_ik.ik_one_into if shape == (4, 4) else plain_ik.ik_one_xyzabc_into
             else:
                 solve = self._ik_entry if shape == (4, 4) else self._ik_xyzabc_entry
-            solve(arr, self.frames(tool, base).ik_vector, out)
+            solve(arr, K, out)
             return out
         f = self.frames(tool, base)
         ik_kernels = kernels("_arm_ik_kernels")

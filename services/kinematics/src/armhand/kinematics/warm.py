@@ -4,10 +4,12 @@ now or in a background thread (see armhand.kinematics._kernels for why they load
 from __future__ import annotations
 
 import contextlib
+import gc
 import logging
 import os
 import threading
 import time
+from collections.abc import Awaitable, Iterator
 
 import numpy as np
 
@@ -38,7 +40,8 @@ def warmup(*, fk: bool = True, ik: bool = True, motion: bool = True, envelope: b
     started = time.process_time()
     warming_here(True)  # this thread loads the compiled kernels; other threads run plain meanwhile
     try:
-        _warm(fk=fk, ik=ik, motion=motion, envelope=envelope, batch=batch)
+        with collector_paused():
+            _warm(fk=fk, ik=ik, motion=motion, envelope=envelope, batch=batch)
     finally:
         warming_here(False)
     # Process CPU (every thread's) while this ran: what `armhand bench start` reads next to it.
@@ -47,25 +50,73 @@ def warmup(*, fk: bool = True, ik: bool = True, motion: bool = True, envelope: b
                                                   "cpu_s": round(time.process_time() - started, 3)}})
 
 
+_collector_lock = threading.Lock()
+_collector_pauses = [0, False]  # loads running now; whether the collector was on before the first
+
+
+@contextlib.contextmanager
+def collector_paused() -> Iterator[None]:
+    """Python's cyclic garbage collector off while kernels load, and what exists then
+    frozen once the last load ends (gc.freeze: later collections do not walk it again).
+
+    Why: numba's import and the kernels' loading make ~75,000 objects that live as long as
+    the process (types, registries, templates, compiled libraries) and almost no garbage
+    (~700 objects in cycles, measured); the collector ran ~165 times during the load (~0.07
+    CPU s at each kernel user's start), and every full collection afterwards walked all of
+    them again (~0.05 s each). Objects frozen here that later become cyclic garbage
+    are not freed: start-up objects, once. Process-wide (the collector is), so loads in
+    two threads share one pause."""
+    with _collector_lock:
+        if _collector_pauses[0] == 0:
+            _collector_pauses[1] = gc.isenabled()
+            gc.disable()
+        _collector_pauses[0] += 1
+    try:
+        yield
+    finally:
+        with _collector_lock:
+            _collector_pauses[0] -= 1
+            if _collector_pauses[0] == 0:
+                gc.freeze()
+                if _collector_pauses[1]:
+                    gc.enable()
+
+
 def _warm(*, fk: bool, ik: bool, motion: bool, envelope: bool, batch: bool) -> None:
     _start_numba()
     arm = default_rv2a()
     q = np.array([0.0, 0.0, 90.0, 0.0, 30.0, 0.0])
-    with first_alone("single"):
+    wanted = {"envelope": envelope, "fk": fk, "ik": ik, "motion": motion, "batch": batch}
+    # The envelope check first and the single-pose kernels next (every process tries them in
+    # this order): on an empty cache the two longest compiles (~12 s and ~9 s of CPU) then
+    # run in two processes side by side; the parts that run the single-pose kernels follow them.
+    pending = [part for part in _ORDER if part == "single" or wanted[part]]
+    pose: list = []
+    while pending:
+        ready = [part for part in pending if part not in _AFTER_SINGLE or "single" not in pending]
+        for part in ready:  # one nobody else is compiling now
+            with first_alone(part, wait=False) as mine:
+                if mine:
+                    _run_part(part, arm, q, pose)
+                    break
+        else:  # all taken: wait for one (the single-pose kernels first: the others need them)
+            part = "single" if "single" in ready else ready[0]
+            with first_alone(part):
+                _run_part(part, arm, q, pose)
+        pending.remove(part)
+
+
+def _run_part(part: str, arm: RV2A, q, pose: list) -> None:
+    if part == "single":
         arm.load_kernels()  # the single-pose entry points (FK and both IK forms)
-    T, _ = arm.fk(q)
-    parts = {"fk": fk, "ik": ik, "motion": motion, "envelope": envelope, "batch": batch}
-    parts_loaded = [part for part, wanted in parts.items() if wanted]
-    later = []
-    for part in parts_loaded:  # the parts nobody else is compiling now, then the others
-        with first_alone(part, wait=False) as mine:
-            if mine:
-                _PARTS[part](arm, T, q)
-            else:
-                later.append(part)
-    for part in later:
-        with first_alone(part):
-            _PARTS[part](arm, T, q)
+        return
+    if part in _AFTER_SINGLE and not pose:
+        pose.append(arm.fk(q)[0])
+    _PARTS[part](arm, pose[0] if pose else None, q)
+
+
+_ORDER = ("envelope", "single", "fk", "ik", "motion", "batch")
+_AFTER_SINGLE = frozenset({"fk", "ik", "motion", "batch"})  # they run single-pose FK or IK
 
 
 _PART_NAMES = ("fk", "ik", "motion", "envelope", "batch")
@@ -87,10 +138,11 @@ def load_in_background(**parts: bool) -> threading.Thread | None:
     it starts): on a machine where a whole cell starts at once, the device servers' work (a
     synchronised start's deadline) comes before bulk kinematics.
 
-    Only the kinematics service loads this way: its single-pose answers stay near a Zenoh
-    echo uncompiled. A move's envelope check or an MVS path does not (~100 ms against its 2
-    ms goal), so the arm server, the coordinator and the CR1 simulator call ``warmup``
-    before they are alive."""
+    The kinematics service loads this way (its single-pose answers stay near a Zenoh echo
+    uncompiled), and the coordinator, whose runs wait for the loading (``wait_for_kernels``)
+    rather than plan with the plain copies (~1 s for the stored pick). A move's envelope
+    check or an MVS path does not stay near its goal uncompiled (~100 ms against 2 ms), so
+    the arm server and the CR1 simulator call ``warmup`` before they are alive."""
     wanted = {name for name in _PART_NAMES if parts.get(name, True)}
     with _loaders_lock:
         missing = wanted - _requested
@@ -103,6 +155,44 @@ def load_in_background(**parts: bool) -> threading.Thread | None:
         _loaders.append(loader)
     loader.start()
     return loader
+
+
+def warmup_in_thread(**parts: bool) -> Awaitable[None]:
+    """Start ``warmup(**parts)`` in a thread of its own and return what to await for its end
+    (its exception, if it failed), from the event loop's thread: what a server or simulator
+    that must be ready when it says so runs at start, while its loop already works (a device
+    server's line opens and handshakes, a simulator answers on its pty). The thread counts
+    as loading from before it starts, so whatever the loop runs meanwhile takes the kernels'
+    plain copies (or the plain single-pose formula) and never waits for numba or starts a
+    load of its own."""
+    import asyncio  # here: the library itself needs no event loop
+
+    loop = asyncio.get_running_loop()
+    done: asyncio.Future[None] = loop.create_future()
+
+    def settle(error: BaseException | None) -> None:
+        if done.done():
+            return
+        if error is None:
+            done.set_result(None)
+        else:
+            done.set_exception(error)
+
+    def load() -> None:
+        error: BaseException | None = None
+        try:
+            warmup(**parts)
+        except BaseException as exc:  # handed to the awaiting task
+            error = exc
+        finally:
+            warming_here(False, threading.current_thread())
+        with contextlib.suppress(RuntimeError):  # the loop closed meanwhile: nobody waits
+            loop.call_soon_threadsafe(settle, error)
+
+    thread = threading.Thread(target=load, name="kernel-load", daemon=True)
+    warming_here(True, thread)
+    thread.start()
+    return done
 
 
 def wait_for_kernels(timeout: float | None = None) -> bool:

@@ -3,7 +3,9 @@ in the same run when installed (extra `bench`); and the cell envelope's check of
 
 ``run_kinematics_bench()`` returns one row per (implementation, operation, N); the
 ``armhand bench kin`` command prints them. N = 1 times the single-pose call (the scalar
-path: one 6-vector or one 4x4 per call); larger N time one batched call.
+path: one 6-vector or one 4x4 per call); larger N time one batched call. At each N, ours
+and every peer's calls are timed in turns, round after round (best round each), so that a
+shared machine's load changes weigh on both sides of a ratio alike.
 
 ``run_envelope_bench()`` times the arm server's envelope check of a move before any byte
 goes out (envelope_guard.EnvelopeCheck.path on the joints the server follows the path
@@ -21,24 +23,34 @@ from armhand.kinematics.arm import RV2A, default_rv2a
 from armhand.tools.peer_kinematics import Peer, check_against, load_peers
 
 
-def _best_seconds_per_call(call: Callable[[], object], min_time: float, rounds: int) -> float:
-    """Best over ``rounds`` of the mean call time in a loop lasting at least ``min_time`` s."""
-    call()  # warm: compile / cache load, first-touch allocations
+def _loops_for(call: Callable[[], object], seconds: float) -> int:
+    """A loop count of ``call`` lasting at least ``seconds`` (after one warming call:
+    compile / cache load, first-touch allocations)."""
+    call()
     loops = 1
-    while True:  # find a loop count that lasts long enough to time
+    while loops < 1 << 24:
         start = time.perf_counter()
         for _ in range(loops):
             call()
-        elapsed = time.perf_counter() - start
-        if elapsed >= min_time / rounds or loops >= 1 << 24:
+        if time.perf_counter() - start >= seconds:
             break
         loops *= 2
-    best = elapsed / loops
-    for _ in range(rounds - 1):
-        start = time.perf_counter()
-        for _ in range(loops):
-            call()
-        best = min(best, (time.perf_counter() - start) / loops)
+    return loops
+
+
+def _best_seconds_per_call(
+    calls: dict[tuple[str, str], Callable[[], object]], min_time: float, rounds: int
+) -> dict[tuple[str, str], float]:
+    """Each call's best over ``rounds`` of the mean time in a loop lasting at least
+    ``min_time / rounds`` s; every round times every call once, in turn."""
+    loops = {name: _loops_for(call, min_time / rounds) for name, call in calls.items()}
+    best = dict.fromkeys(calls, float("inf"))
+    for _ in range(rounds):
+        for name, call in calls.items():
+            start = time.perf_counter()
+            for _ in range(loops[name]):
+                call()
+            best[name] = min(best[name], (time.perf_counter() - start) / loops[name])
     return best
 
 
@@ -62,27 +74,25 @@ def _note_row(name: str, note: str, operation: str = "-", n: int = 0) -> dict:
     return {"implementation": name, "peer": True, "measured": False, "operation": operation, "N": n, "note": note}
 
 
-def _peer_rows(
-    peer: Peer, n: int, q: np.ndarray, T: np.ndarray, ours: dict, min_time: float, rounds: int
-) -> list[dict]:
-    """The peer on the same joints and targets as ours at this N, with ours / theirs."""
+def _peer_calls(
+    peer: Peer, n: int, q: np.ndarray, T: np.ndarray
+) -> tuple[dict[tuple[str, str], Callable[[], object]], list[dict]]:
+    """The peer's calls to time on the same joints and targets as ours at this N (keyed
+    (peer, operation)), and a note row for what it cannot do at this N."""
     one = n == 1
     q_native = peer.native_q(q[0] if one else q)
     T_native = peer.native_T(T[0] if one else T)
     fk = peer.fk_one if one else peer.fk_batch
     ik = peer.ik_one if one else peer.ik_batch
-    rows = [_row(peer.name, "fk", n, _best_seconds_per_call(lambda: fk(q_native), min_time, rounds))]
+    calls = {(peer.name, "fk"): lambda: fk(q_native)}
+    notes = []
     if peer.ik_batch_max is not None and n > peer.ik_batch_max:
-        rows.append(
+        notes.append(
             _note_row(peer.name, f"not timed at this N: one pose per call (see N <= {peer.ik_batch_max})", "ik", n)
         )
     else:
-        rows.append(_row(peer.name, "ik", n, _best_seconds_per_call(lambda: ik(T_native), min_time, rounds)))
-    for row in rows:
-        if row["measured"]:
-            row["x_armhand"] = ours[(row["operation"], n)] / row["poses_per_s"]
-            row["ik_kind"] = peer.ik_label if row["operation"] == "ik" else ""
-    return rows
+        calls[(peer.name, "ik")] = lambda: ik(T_native)
+    return calls, notes
 
 
 def run_kinematics_bench(
@@ -108,29 +118,40 @@ def run_kinematics_bench(
     peers, missing = load_peers(arm) if include_peer else ([], {})
     rows: list[dict] = [_note_row(name, why) for name, why in missing.items()]
     timed_peers = []
+    peers_by_name = {peer.name: peer for peer in peers}
     for peer in peers:
         check = check_against(peer, arm, np.random.default_rng(seed + 1))
         if check.agrees:
             timed_peers.append((peer, check))
         else:
             rows.append(_note_row(peer.name, "not timed: " + check.describe()))
-    ours: dict[tuple[str, int], float] = {}
+    route = arm.single_pose_route()
+    checks = {peer.name: check.describe() for peer, check in timed_peers}
     for n in sizes:
         q = _random_joints(arm, n, rng)
         T, _ = arm.fk(q)
         if n == 1:
             q1, T1 = q[0].copy(), T[0].copy()
-            timed = (("fk", lambda q1=q1: arm.fk(q1)), ("ik", lambda T1=T1: arm.ik(T1)))
+            calls = {("armhand", "fk"): lambda q1=q1: arm.fk(q1), ("armhand", "ik"): lambda T1=T1: arm.ik(T1)}
         else:
-            timed = (("fk", lambda q=q: arm.fk(q)), ("ik", lambda T=T: arm.ik(T)))
-        for operation, call in timed:
-            row = _row("armhand", operation, n, _best_seconds_per_call(call, min_time, rounds))
-            ours[(operation, n)] = row["poses_per_s"]
+            calls = {("armhand", "fk"): lambda q=q: arm.fk(q), ("armhand", "ik"): lambda T=T: arm.ik(T)}
+        notes = []
+        for peer, _check in timed_peers:
+            peer_calls, peer_notes = _peer_calls(peer, n, q, T)
+            calls.update(peer_calls)
+            notes += peer_notes
+        seconds = _best_seconds_per_call(calls, min_time, rounds)
+        for (implementation, operation), took in seconds.items():
+            row = _row(implementation, operation, n, took)
+            if implementation == "armhand":
+                if n == 1:
+                    row["route"] = route
+            else:
+                row["x_armhand"] = n / seconds[("armhand", operation)] / row["poses_per_s"]
+                row["ik_kind"] = peers_by_name[implementation].ik_label if operation == "ik" else ""
+                row["check"] = checks[implementation]
             rows.append(row)
-        for peer, check in timed_peers:
-            for row in _peer_rows(peer, n, q, T, ours, min_time, rounds):
-                row["check"] = check.describe()
-                rows.append(row)
+        rows += notes
     return rows
 
 
@@ -138,6 +159,7 @@ def format_rows(rows: list[dict]) -> str:
     """A plain-text table of benchmark rows, then each peer's check against ours."""
     lines = [f"{'implementation':<28} {'op':<22} {'N':>7} {'poses/s':>14} {'us/pose':>10} {'armhand x':>10}"]
     checks: dict[str, str] = {}
+    route = None
     for r in rows:
         if not r["measured"]:
             if r["operation"] == "-":
@@ -153,6 +175,10 @@ def format_rows(rows: list[dict]) -> str:
         )
         if r["peer"] and "check" in r:
             checks[r["implementation"]] = r["check"]
+        if "route" in r:
+            route = r["route"]
+    if route:
+        lines.append(f"armhand N = 1: {route}")
     if checks:
         lines.append("armhand x = armhand poses/s / the peer's (> 1: armhand is faster)")
         lines += [f"  {name}: {text}" for name, text in checks.items()]
