@@ -9,7 +9,7 @@ from pathlib import Path
 
 from armhand.coordinator.cell_config import CellConfigError, load_cell_config
 from armhand.coordinator.service import Coordinator
-from armhand.kinematics import warmup
+from armhand.kinematics import load_in_background
 from armhand.kinematics.envelope import read_envelope
 from armhand.kinematics.motion import timed_arm
 from armhand.runtime import Node, exit_codes, run_service
@@ -56,10 +56,14 @@ def run(args: argparse.Namespace) -> int:
 
     async def main(node: Node, stop: asyncio.Event) -> None:
         node.log.info("identity", identity=identity)
-        # The planner's IK, motion model and envelope check, before it serves (off the loop):
-        # alive means a run is planned at once (with the kernels' plain copies the envelope
-        # check of each step alone took ~100 ms, and synchronised starts came too late).
-        await asyncio.to_thread(warmup, batch=False)
+        # The planner's IK, motion model and envelope check load in the background while the
+        # coordinator already answers (status, stop): nothing it does before a run needs them,
+        # and a run that comes while they load waits for them (Coordinator._start) rather
+        # than planning with their plain copies (the stored pick took ~1 s that way, and its
+        # synchronised starts came too late). Alive ~0.4 CPU s sooner; a fresh cache
+        # compiles meanwhile, while the arm server, which a run needs too, compiles before
+        # it is alive.
+        load_in_background(batch=False)
         await Coordinator(node, cell, sequences, identity=identity, envelope=envelope, robot=robot).run(stop)
 
     return run_service(args, "coord", main)

@@ -24,7 +24,7 @@ from armhand.coordinator.runner import Aborted, Runner
 from armhand.coordinator.sequences import SequenceError, load_sequence, pick_and_place
 from armhand.coordinator.vision import VisionTracker
 from armhand.coordinator.vision_checks import check_seen_at
-from armhand.kinematics import RV2A
+from armhand.kinematics import RV2A, wait_for_kernels
 from armhand.kinematics.envelope import Envelope
 from armhand.kinematics.motion import MotionParams
 from armhand.runtime import Node, NoService, Refused, RequestTimeout
@@ -187,6 +187,8 @@ class Coordinator:
                 "not_ready", f"{' and '.join(missing)} server{'s are' if len(missing) > 1 else ' is'} not running"
             )
         sequence = self._resolve(command)
+        if not wait_for_kernels(0):  # a run in the first second: the planner's kernels are still loading
+            await asyncio.to_thread(wait_for_kernels)
         start = self._arm_start()
         lo, hi = await self._hand_limits()
         # Last before planning, so that the detections the plan takes are as fresh as the

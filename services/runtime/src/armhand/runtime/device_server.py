@@ -98,6 +98,8 @@ class DeviceServer:
         self.lease = MotionLease(node, device, self._lease_lost, emit=self.emit, require_identity=require_identity,
                                  open_ops=self.commands.open_ops)
         self._handlers: dict[type, Handler] | None = None
+        self._line_tasks: list[asyncio.Task[None]] = []
+        self._held_events: list[Event] | None = []  # None once serving
 
     # -- what a device supplies -----------------------------------------------------------
 
@@ -122,21 +124,30 @@ class DeviceServer:
 
     # -- lifecycle ------------------------------------------------------------------------
 
+    def start_line(self) -> None:
+        """Open the line (with its handshake and reconnects) and start polling, if not yet:
+        `prepare` may call it so the line comes up while it works."""
+        if not self._line_tasks:
+            self._line_tasks = [asyncio.create_task(self.link.run()), asyncio.create_task(self.poll_forever())]
+
     async def run(self, stop: asyncio.Event) -> None:
         self._handlers = dispatch_table(self.commands, self.ops_target(), self.lease)
-        await self.prepare()
-        self.lease.start()
-        self.node.serve(self._cmd_key, self.handle, self.commands.union, ops=self.commands.ops,
-                        identity_key=self.node.keys.cmd_as(self.commands.device, "*"))
-        tasks = [asyncio.create_task(self.link.run()), asyncio.create_task(self.poll_forever())]
         try:
+            await self.prepare()
+            self.lease.start()
+            self.node.serve(self._cmd_key, self.handle, self.commands.union, ops=self.commands.ops,
+                            identity_key=self.node.keys.cmd_as(self.commands.device, "*"))
+            self._serving()
+            self.start_line()
             await stop.wait()
         finally:
+            tasks = self._line_tasks
             for task in tasks:
                 task.cancel()
-            _, stuck = await asyncio.wait(tasks, timeout=3.0)
-            if stuck:
-                self.node.log.error("shutdown_stuck", tasks=len(stuck))
+            if tasks:
+                _, stuck = await asyncio.wait(tasks, timeout=3.0)
+                if stuck:
+                    self.node.log.error("shutdown_stuck", tasks=len(stuck))
 
     def link_changed(self, connected: bool, reason: str) -> None:
         if connected:
@@ -154,12 +165,26 @@ class DeviceServer:
     # -- publishing -----------------------------------------------------------------------
 
     def publish_state(self) -> None:
-        self._state_pub.publish(self.state())
+        if self._held_events is None:  # serving (see emit)
+            self._state_pub.publish(self.state())
 
     def emit(self, kind: str, message: str, *, level: str = "info", op: str | None = None,
              data: dict[str, Any] | None = None) -> None:
+        event = Event(kind=kind, level=level, message=message, op=op, data=data or {})  # type: ignore[arg-type]
+        if self._held_events is not None:
+            # Not serving yet (the line came up while prepare() ran): held, with the state,
+            # until the commands are served, so a client that sees "connected" can command.
+            self._held_events.append(event)
+            return
         # Published at once: whatever reply follows goes out after it.
-        self._event_pub.publish(Event(kind=kind, level=level, message=message, op=op, data=data or {}))  # type: ignore[arg-type]
+        self._event_pub.publish(event)
+
+    def _serving(self) -> None:
+        held, self._held_events = self._held_events or [], None
+        for event in held:
+            self._event_pub.publish(event)
+        if held or self.link.connected:  # what the line told while held
+            self.publish_state()
 
     # -- commands -------------------------------------------------------------------------
 

@@ -97,12 +97,17 @@ async def _lines(stream: asyncio.StreamReader, found: dict[str, asyncio.Event], 
 
 
 async def _first_commands(case: ProcessCase, cell, loaded: asyncio.Event) -> dict:
-    """A command that needs kernels sent the moment the service is alive (while it loads them
-    in the background, unless it already has) and again once it has: reply times in ms.
-    Kinematics: a single-pose IK; arm: an MVJ of J1 by 1 degree (after CNTL and servo on)."""
+    """A command sent the moment the service is alive (while it loads its kernels in the
+    background, unless it already has) and again once it has: reply times in ms.
+    Kinematics: a single-pose IK; arm: an MVJ of J1 by 1 degree (after CNTL and servo on);
+    coordinator: status (a run needs the devices, which this bench does not start: a run
+    that comes while the kernels load waits for them)."""
     if case.alive == "kin":
         async def command() -> None:
             await cell.kin.arm_ik([300.0, 0.0, 400.0, 180.0, 0.0, 180.0])
+    elif case.alive == "coord":
+        async def command() -> None:
+            await cell.coord.status()
     elif case.alive == "arm":
         from armhand.runtime import Refused
 
@@ -336,7 +341,8 @@ def format_rows(rows: list[dict]) -> str:
         lines.append(f"{'first command (needs kernels)':<30} {'python':<14} {'sent once alive ms':>19} "
                      f"{'after kernels loaded ms':>24}")
         for r in commands:
-            what = {"arm server": "arm: MVJ J1 1 deg, to stopped", "kinematics service": "kin: one IK"}[r["process"]]
+            what = {"arm server": "arm: MVJ J1 1 deg, to stopped", "kinematics service": "kin: one IK",
+                    "coordinator": "coord: status"}[r["process"]]
             lines.append(f"{what:<30} {r['python']:<14} {r['first_command_during_ms']:>19.1f} "
                          f"{r['first_command_after_ms']:>24.1f}" + (f"  ({r['during_note']})" if "during_note" in r
                                                                       else ""))

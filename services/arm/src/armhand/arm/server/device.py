@@ -13,7 +13,6 @@ contract's codes). A refused command sends no byte."""
 
 from __future__ import annotations
 
-import asyncio
 from typing import Any
 
 from armhand.arm.server.line import DEFAULT_ANSWER_MARGIN_S, DEFAULT_MOVE_GAP_S, ControllerLine
@@ -23,7 +22,8 @@ from armhand.arm.server.ops import ArmOps
 from armhand.arm.server.poller import ArmPoller
 from armhand.arm.server.requests import ArmRequests
 from armhand.arm.server.targets import VariableMirror
-from armhand.kinematics import RV2A, default_rv2a, warmup
+from armhand.kinematics import RV2A, default_rv2a
+from armhand.kinematics.warm import warmup_in_thread
 from armhand.runtime import Node
 from armhand.runtime.device_server import DeviceServer
 from armhand.runtime.serial_link import LineFraming, SerialLink
@@ -67,7 +67,11 @@ class ArmServer(DeviceServer):
         # check took ~100 ms and an MVS's path ~50 ms more (see kinematics/_plain_kernels.py);
         # waiting for numba instead outlived a client's patience. The kinematics service, whose
         # single-pose answers the plain copies keep fast enough, loads behind its token.
-        await asyncio.to_thread(warmup, batch=False)
+        # The line opens and handshakes meanwhile (9600 baud: a quarter second of the wire
+        # the load no longer waits for); its FK runs the plain formula until the load is done.
+        loading = warmup_in_thread(batch=False)
+        self.start_line()
+        await loading
 
     def state(self) -> msg.ArmState:
         return self.model.to_state(connected=self.line.connected, moving=self.tracker.moving,

@@ -26,7 +26,8 @@ from armhand.arm.simulator.controller import (
     ControllerSnapshot,
     CR1Controller,
 )
-from armhand.kinematics import RV2A, warmup
+from armhand.kinematics import RV2A
+from armhand.kinematics.warm import warmup_in_thread
 from armhand.runtime.line_faults import LINE_FAULTS, FaultSwitches
 from armhand.runtime.pty_link import PtyLink
 from armhand.runtime.serial_link import LineFraming
@@ -112,17 +113,20 @@ class CR1Simulator(FaultSwitches):
     # -- lifecycle ------------------------------------------------------------------------
 
     async def start(self) -> str:
-        """Create the pty (and the link); returns the pty path."""
-        # Load (or compile) the motion model's kernels before the pty exists, off the loop. In
-        # the background, the first move stalled the simulator's loop for seconds on numba's
-        # compiler lock; with the kernels' plain copies meanwhile, an MVS's path took ~50 ms
-        # on the loop and the driver saw a slow line. Either way its answers came later than a
-        # real controller's.
-        await asyncio.to_thread(warmup, envelope=False, batch=False)
+        """Create the pty (and the link) and load the motion model's kernels; returns the pty
+        path once both are done."""
         if self._loop is None:
             self._loop = asyncio.get_running_loop()
             self._clock_origin = self._loop.time()
+        # The pty first, so that a driver starting beside us opens it and handshakes (VER,
+        # DSTATE, JPOSF, PPOSF: no kernel needed, the plain FK formula) while the kernels
+        # load in a thread. Ready (this returns, `sim cr1` prints its line) only once they
+        # are: loaded behind a move, the first move stalled the loop for seconds on numba's
+        # compiler lock, or with the kernels' plain copies an MVS's path took ~50 ms on the
+        # loop and the driver saw a slow line.
+        loading = warmup_in_thread(envelope=False, batch=False)
         path = await self._link.open()
+        await loading
         _log.info("cr1 simulator on %s (%s)%s", path, self.framing,
                   f", link {self.link_path}" if self.link_path else "")
         return path
