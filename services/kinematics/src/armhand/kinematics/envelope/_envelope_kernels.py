@@ -100,7 +100,11 @@ def segment_ends(q, dh, base, flange_palm, flange, hand_a, hand_b, ends_a, ends_
     for i in range(6):
         _dh_into(dh[i, 0], dh[i, 1], math.radians(q[i] + dh[i, 3]), dh[i, 2], D)
         _times(T, D, N)
-        T[:, :] = N
+        # Element by element: a slice assignment would make numba compile its formatted
+        # shape-mismatch error (string code, seconds of compile on an empty cache).
+        for r in range(4):
+            for c in range(4):
+                T[r, c] = N[r, c]
         if i == 2:  # the elbow offset point, a3 along frame 3's x
             for r in range(3):
                 points[3, r] = T[r, 0] * dh[3, 1] + T[r, 3]
