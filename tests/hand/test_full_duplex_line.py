@@ -1,7 +1,8 @@
 """The hand's line, full duplex: the simulated SSC-32 reads and executes a command while it
 still sends an earlier answer; the server writes a move or STOP right behind a poll's lines
-instead of after the poll's answer; one poll line asks every servo; the state stays right
-with that poll; a synchronised start finds no poll on the line."""
+instead of after the poll's answer; at rest a poll asks one servo, in turn, while moving
+every servo in short lines; the state stays right with those polls; a synchronised start
+finds no poll on the line."""
 
 from __future__ import annotations
 
@@ -68,18 +69,41 @@ async def test_a_move_goes_out_behind_a_poll_before_its_answer_and_executes(tmp_
         assert cell.sim.pulses() == pytest.approx(expected, abs=0.5)
 
 
-async def test_one_poll_line_asks_every_servo_and_a_q_follows_it(tmp_path, zenoh_endpoint):
+def _polls(commands: list[object]) -> list[list[object]]:
+    """The received commands cut into polls: QP lines up to and including each Q."""
+    polls, current = [], []
+    for command in commands:
+        current.append(command)
+        if isinstance(command, SimQueryMoving):
+            polls.append(current)
+            current = []
+    return polls
+
+
+async def test_at_rest_a_poll_asks_one_servo_in_turn_and_while_moving_every_servo_in_short_lines(
+        tmp_path, zenoh_endpoint):
     async with hand_cell(tmp_path, zenoh_endpoint) as cell:
         states = await listen(cell)
-        await states.wait_for(lambda _: len(states.seen) >= 10)
-        lines = [line.command for line in list(cell.sim.received_lines)[-20:]]
-        polls = [i for i, command in enumerate(lines) if isinstance(command, SimQueryPulses)]
-        assert len(polls) >= 5
-        for i in polls:
-            assert sorted(lines[i].channels) == CHANNELS  # every servo, in one line
-            if i + 1 < len(lines):
-                assert isinstance(lines[i + 1], SimQueryMoving)
-        assert sum(isinstance(command, SimQueryPulses) for command in lines) * 2 >= len(lines) - 1
+        mark = len(states.seen)
+        await states.wait_for(lambda _: len(states.seen) >= mark + 40)
+        rest = _polls([line.command for line in list(cell.sim.received_lines)[-80:]])[1:]
+        assert len(rest) >= 16
+        for poll in rest:
+            assert len(poll) == 2 and isinstance(poll[0], SimQueryPulses) and len(poll[0].channels) == 1
+        asked = [poll[0].channels[0] for poll in rest[:16]]
+        assert sorted(asked) == CHANNELS  # every servo re-read within 16 polls
+
+        await cell.client.hand.move(_posture(0.6), ms=600)
+        mark = len(states.seen)
+        await states.wait_for(lambda _: len(states.seen) >= mark + 10)
+        assert cell.sim.moving
+        moving = _polls([line.command for line in list(cell.sim.received_lines)[-40:]])[1:]
+        assert len(moving) >= 2
+        for poll in moving:
+            lines, q = poll[:-1], poll[-1]
+            assert isinstance(q, SimQueryMoving)
+            assert all(isinstance(line, SimQueryPulses) and len(line.channels) <= 2 for line in lines)
+            assert sorted(channel for line in lines for channel in line.channels) == CHANNELS
 
 
 async def test_the_state_follows_positions_motion_and_unpositioned_servos_with_one_poll(tmp_path, zenoh_endpoint):
@@ -113,20 +137,27 @@ def _qp(pulses: dict[int, int]) -> dict[int, int]:
 async def test_a_synchronised_start_pauses_polling_just_ahead_and_finds_the_line_free(tmp_path, zenoh_endpoint):
     async with hand_cell(tmp_path, zenoh_endpoint) as cell:
         server = cell.server
+        char = cell.sim.framing.char_time_s
+        # The wire as the simulator sees it: each write follows what is still on the way.
+        arrivals: list[tuple[float, bytes, float]] = []  # (arrived, bytes, the line free from)
+        free = [0.0]
+
+        def tap(data: bytes, at: float) -> None:
+            arrivals.append((at, data, free[0]))
+            free[0] = max(at, free[0]) + len(data) * char
+
+        cell.sim.pty.input_tap = tap
         lead = 0.4
-        mark = len(cell.sim.line_starts)
         start_at = time.time() + lead
         reply = await cell.client.hand.command("move", q=_posture(0.5).tolist(), ms=300, start_at=start_at)
         assert reply["ok"]
-        starts = list(cell.sim.line_starts)[mark:]
-        moves = [i for i, s in enumerate(starts) if s.first == ord("#")]
+        moves = [(at, line_free) for at, data, line_free in arrivals if data.startswith(b"#")]
         assert len(moves) == 1
-        move_at = starts[moves[0]].at
-        exchange_s = server.line.poll_exchange_s(server.model.channels)
-        polls_before = [s.at for s in starts[: moves[0]] if s.first == ord("Q")]
-        # Polls went on during the lead, and the last one was off the line when the move began.
+        at, line_free = moves[0]
+        polls_before = [data for arrived, data, _ in arrivals if arrived < at and data.startswith(b"QP")]
+        # Polls went on during the lead, and the line was free when the synchronised move came.
         assert len(polls_before) > 10
-        assert polls_before[-2] + exchange_s <= move_at  # its QP line (the Q line right after it)
+        assert line_free <= at
         assert server.line.starts.pauses >= 1
 
 

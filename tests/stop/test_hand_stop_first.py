@@ -1,5 +1,6 @@
 """The hand server's STOP goes out first: right behind the lines of the exchange on the wire
-(before its answer, and behind a move already written there), before a move queued ahead
+(before its answer, and behind a move already written there; a poll still handing over its
+lines is cut there), before a move queued ahead
 of it, before a 'wait' move, and before a synchronised start waiting for its moment; those
 moves are dropped, never sent after the STOP.
 Checked on the wire (the order of lines reaching the SSC-32 simulator), with the exchange
@@ -38,6 +39,15 @@ def _is_poll(line: str) -> bool:
     return line.startswith("QP")
 
 
+def _after_the_poll(lines: list[str]) -> int:
+    """Where the held poll's own lines end in `lines` (the lines after its first): its other
+    QP lines, and its Q if a command did not cut it first."""
+    end = 0
+    while end < len(lines) and _is_poll(lines[end]):
+        end += 1
+    return end + 1 if end < len(lines) and lines[end] == "Q" else end
+
+
 async def test_a_stop_during_a_poll_goes_out_before_its_answer_and_drops_a_queued_move(tmp_path, zenoh_endpoint):
     async with gated_hand(tmp_path, zenoh_endpoint) as cell:
         hand = cell.client.hand
@@ -59,8 +69,10 @@ async def test_a_stop_during_a_poll_goes_out_before_its_answer_and_drops_a_queue
             await queued
         assert refusal.value.code == "busy" and "stop" in refusal.value.message
         after = cell.gate.since_held()
-        # The held poll's Q, the first move and its Q, then the STOP (one line a channel, then Q).
-        assert after[0] == "Q" and after[1].startswith("#") and after[2] == "Q" and _is_stop(after[3]), after[:5]
+        # The rest of the held poll (QP lines it handed over before the move cut it, or its Q
+        # if it had finished), the first move and its Q, then the STOP (one line a channel, then Q).
+        move = _after_the_poll(after)
+        assert after[move].startswith("#") and after[move + 1] == "Q" and _is_stop(after[move + 2]), after[:move + 4]
         assert len(_moves(after)) == 1, after
         assert not cell.sim.moving
 
@@ -80,7 +92,7 @@ async def test_a_wait_move_does_not_go_out_after_a_stop(tmp_path, zenoh_endpoint
             await queued
         assert refusal.value.code == "busy"
         after = cell.gate.since_held()
-        assert _is_stop(after[1]), after[:4]
+        assert _is_stop(after[_after_the_poll(after)]), after[:4]
         assert len(_moves(cell.gate.arrived)) == sent, cell.gate.arrived  # the 'wait' move never went out
 
 

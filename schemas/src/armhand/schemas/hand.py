@@ -74,7 +74,10 @@ class HandState(Message, kw_only=True):
     connected: bool = False
     moving: bool = False
     q: list[list[float]] = msgspec.field(default_factory=_nan_grid)
-    pw: dict[str, int] = msgspec.field(default_factory=dict)
+    pw: Annotated[dict[str, int], Meta(description=(
+        "pulse width per channel (us) as last read from the board; at rest one channel is re-read a poll "
+        "(each within 16 polls) and Q every poll watches for motion; while moving, after a command or a "
+        "reading that differs, every channel every poll"))] = msgspec.field(default_factory=dict)
     # Extension to the wire contract: the serial line's fault now, None when healthy.
     fault: str | None = None
     unpositioned: Unpositioned = msgspec.field(default_factory=list)

@@ -122,6 +122,13 @@ class JointCalibration:
         a, b = self.pulse_at_0_us, self.pulse_at_90_us
         return int(round_half_away(a - (a - b) / 90.0 * angle_deg))
 
+    def angle_to_pulse_float(self, angle_deg: float) -> int:
+        """`angle_to_pulse` of a finite float in plain Python (the same rounding, half away
+        from zero, without numpy's per-call cost)."""
+        a, b = self.pulse_at_0_us, self.pulse_at_90_us
+        value = a - (a - b) / 90.0 * angle_deg
+        return int(math.copysign(math.floor(abs(value) + 0.5), value))
+
     def pulse_to_angle(self, pulse_us: float) -> float:
         """Inverse of the calibration line (not rounded)."""
         a, b = self.pulse_at_0_us, self.pulse_at_90_us
@@ -179,6 +186,12 @@ class HandCalibration:
         self._actuated = _frozen(channels >= 0)
         self._mechanical_lo = _frozen(np.array(mechanical_lo_deg, dtype=np.float64).reshape(MATRIX_SHAPE))
         self._mechanical_hi = _frozen(np.array(mechanical_hi_deg, dtype=np.float64).reshape(MATRIX_SHAPE))
+        # check_joints walks this (joint order, matrix position, calibration, usable range)
+        # instead of looking each joint up again on every move.
+        self._check_table = tuple(
+            (finger, joint_number, joint_number - 1, finger - 1, self._by_id.get(JointId(finger, joint_number)),
+             self.usable_range(finger, joint_number))
+            for finger in FINGERS for joint_number in JOINTS)
         self._home = _frozen(self._checked_home(home_deg))
 
     # -- wiring ---------------------------------------------------------------------------
@@ -319,40 +332,37 @@ class HandCalibration:
         moved to the nearest range end and listed in `clamped`. Non-finite angles and a
         non-zero q1 on fingers 1-4 always refuse. Raises ValueError for a wrong shape.
         """
-        q = as_joint_matrix(angles_deg)
+        rows = as_joint_matrix(angles_deg).tolist()  # plain floats: this runs on every move request
         violations: list[JointViolation] = []
         clamped: list[JointViolation] = []
         pulses: dict[int, int] = {}
-        for finger in FINGERS:
-            for joint_number in JOINTS:
-                angle = float(q[joint_number - 1, finger - 1])
-                if math.isnan(angle):
-                    continue
-                entry = self._by_id.get(JointId(finger, joint_number))
-                usable = self.usable_range(finger, joint_number)
-                if entry is None:
-                    if angle != 0.0:
-                        violations.append(JointViolation(finger, joint_number, angle, usable,
-                                                         "not_actuated"))
-                    continue
-                if not math.isfinite(angle):
+        for finger, joint_number, row, column, entry, usable in self._check_table:
+            angle = rows[row][column]
+            if math.isnan(angle):
+                continue
+            if entry is None:
+                if angle != 0.0:
                     violations.append(JointViolation(finger, joint_number, angle, usable,
-                                                     "not_finite"))
+                                                     "not_actuated"))
+                continue
+            if not math.isfinite(angle):
+                violations.append(JointViolation(finger, joint_number, angle, usable,
+                                                 "not_finite"))
+                continue
+            lo, hi = usable
+            if not lo - _RANGE_TOLERANCE_DEG <= angle <= hi + _RANGE_TOLERANCE_DEG:
+                violation = JointViolation(finger, joint_number, angle, usable)
+                if not clamp:
+                    violations.append(violation)
                     continue
-                lo, hi = usable
-                if not lo - _RANGE_TOLERANCE_DEG <= angle <= hi + _RANGE_TOLERANCE_DEG:
-                    violation = JointViolation(finger, joint_number, angle, usable)
-                    if not clamp:
-                        violations.append(violation)
-                        continue
-                    angle = min(max(angle, lo), hi)
-                    clamped.append(JointViolation(finger, joint_number, violation.angle_deg,
-                                                  usable, clamped_deg=angle))
-                angle = min(max(angle, lo), hi)  # absorbs the tolerance
-                pulse_lo, pulse_hi = entry.pulse_range_us
-                # The clip is a guard only: an angle inside the usable range already maps
-                # inside the pulse range.
-                pulses[entry.channel] = min(max(entry.angle_to_pulse(angle), pulse_lo), pulse_hi)
+                angle = min(max(angle, lo), hi)
+                clamped.append(JointViolation(finger, joint_number, violation.angle_deg,
+                                              usable, clamped_deg=angle))
+            angle = min(max(angle, lo), hi)  # absorbs the tolerance
+            pulse_lo, pulse_hi = entry.pulse_range_us
+            # The clip is a guard only: an angle inside the usable range already maps
+            # inside the pulse range.
+            pulses[entry.channel] = min(max(entry.angle_to_pulse_float(angle), pulse_lo), pulse_hi)
         if violations:
             return JointCheck({}, tuple(violations), tuple(clamped))
         return JointCheck(pulses, (), tuple(clamped))

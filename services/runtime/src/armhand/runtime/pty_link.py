@@ -30,6 +30,7 @@ import termios
 import tty
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 from armhand.runtime.line_faults import LineFaults
 from armhand.runtime.serial_link import LineFraming
@@ -104,8 +105,11 @@ class PtyLink:
 
     def __init__(self, framing: LineFraming, on_data: Callable[[bytes], None], *,
                  link_path: str | os.PathLike[str] | None = None,
-                 pace_input: bool = True) -> None:
+                 pace_input: bool = True, call_at: Callable[..., Any] | None = None) -> None:
         self.framing = framing
+        # What times the output (the loop's call_at unless given: a simulator may bring a
+        # finer timer; asyncio's wait up to 1 ms late). Returns a handle with cancel().
+        self._call_at = call_at
         self.link_path = Path(link_path) if link_path is not None else None
         self._on_data = on_data
         self._pace_input = pace_input
@@ -117,7 +121,7 @@ class PtyLink:
         self._loop: asyncio.AbstractEventLoop  # set by open(): nothing is queued, read or timed before it
         self._output = _Pacer(framing.char_time_s)
         self._input = _Pacer(framing.char_time_s)
-        self._output_timer: asyncio.TimerHandle | None = None
+        self._output_timer: Any = None  # the handle `call_at` returned
         self._input_timer: asyncio.TimerHandle | None = None
         self.dropped_output_bytes = 0  # bytes lost because nobody read the slave (overrun)
         self.faults = LineFaults()  # fault switches: every answer passes through them
@@ -203,7 +207,7 @@ class PtyLink:
         if self._output_timer is None:
             when = self._output.release_at()
             if when is not None:
-                self._output_timer = self._loop.call_at(when, self._release_output)
+                self._output_timer = (self._call_at or self._loop.call_at)(when, self._release_output)
 
     def _release_output(self) -> None:
         self._output_timer = None

@@ -2,7 +2,10 @@
 
 Line and latency rows are measured in one process (simulator, server and client share one
 event loop, so every number includes that contention): HandState rate next to the
-polling's physical maximum at the baud; a move's request to its first byte on the line,
+polling's physical maximum at the baud, while a move runs (every poll reads every servo)
+and at rest (a poll reads one servo and Q, see the hand server's poll_plan); a move's
+request to its first byte on the line, at the cell's state rate and polling as fast as
+the line allows,
 both as handed to the port and as it starts on the simulated wire (behind whatever the
 server had written before), next to a Zenoh echo answered from the server's loop in the
 same run; request to reply; the lead a synchronised start needs. CPU at rest is measured
@@ -25,7 +28,7 @@ import numpy as np
 from armhand.client import Refused
 from armhand.client.cell import Cell
 from armhand.hand.calibration_file import default_calibration
-from armhand.hand.protocol import GroupMove, QueryMoving, QueryPulses, encode
+from armhand.hand.protocol import GroupMove, QueryMoving, encode
 from armhand.hand.server import HandServer
 from armhand.hand.simulator import Ssc32Simulator
 from armhand.runtime import Node
@@ -34,6 +37,7 @@ from armhand.schemas import KeySpace
 
 PREFIX = "armhand-bench"
 STATE_HZ = 1000.0  # as fast as the line allows
+CELL_STATE_HZ = 100.0  # what a cell runs (the server's default)
 FIRST_BYTE_GOAL_MS = 1.5
 RATE_GOAL = 0.9  # of the link maximum
 CPU_GOAL_PERCENT = 2.0
@@ -96,18 +100,28 @@ class _InProcess:
         await self.sim.stop()
 
 
-async def _state_rate(bench: _InProcess, seconds: float) -> float:
+async def _state_rate(bench: _InProcess, seconds: float, *, moving: bool) -> float:
+    """HandState/s over `seconds`, at rest or while one long move runs throughout."""
     count = 0
 
     def on_state(_key: str, _payload: bytes) -> None:
         nonlocal count
         count += 1
 
-    bench.cell.node.subscribe(bench.node.keys.hand_state, on_state)
-    await asyncio.sleep(0.3)
-    count = 0
-    await asyncio.sleep(seconds)
-    return count / seconds
+    subscriber = bench.cell.node.subscribe(bench.node.keys.hand_state, on_state)
+    try:
+        if moving:
+            poses = _poses(bench)
+            await bench.cell.hand.move(poses[0], ms=0, mode="now")
+            await bench.cell.hand.move(poses[1], ms=int((seconds + 1.0) * 1000), mode="now")
+        await asyncio.sleep(0.3)
+        count = 0
+        await asyncio.sleep(seconds)
+        return count / seconds
+    finally:
+        subscriber.undeclare()
+        if moving:
+            await bench.cell.hand.stop()
 
 
 async def _echo(bench: _InProcess, n: int) -> list[float]:
@@ -138,9 +152,13 @@ async def _echo(bench: _InProcess, n: int) -> list[float]:
         queryable.undeclare()
 
 
+def _full_poll_s(bench: _InProcess) -> float:
+    return bench.server.poller.plan.cycle_chars(full=True) * bench.server.framing.char_time_s
+
+
 def _phase(bench: _InProcess, i: int) -> float:
     """A pause before request `i` that lands it anywhere in the poll cycle after a reply."""
-    cycle_s = bench.server.line.poll_exchange_s(bench.server.model.channels) + 0.003
+    cycle_s = max(_full_poll_s(bench), bench.server.poller.period_s) + 0.003
     return 0.002 + cycle_s * ((i * 0.618034) % 1.0)
 
 
@@ -201,32 +219,49 @@ async def _sync_lateness(bench: _InProcess, lead_s: float, n: int) -> list[float
 
 async def _in_process(baud: int, moves: int, state_seconds: float, sync_moves: int) -> list[dict]:
     async with _InProcess(baud) as bench:
-        rate = await _state_rate(bench, state_seconds)
+        rate_moving = await _state_rate(bench, state_seconds, moving=True)
+        rate_rest = await _state_rate(bench, state_seconds, moving=False)
         echo = await _echo(bench, moves)
         bench.sim.line_starts = deque()  # unbounded while timed: positions in it stay valid
+        bench.server.poller.period_s = 1.0 / CELL_STATE_HZ
+        cell_port, cell_wire, _ = await _moves(bench, moves)
+        bench.server.poller.period_s = 1.0 / STATE_HZ
         to_port, to_wire, to_reply = await _moves(bench, moves)
         leads = SYNC_LEADS_MS if sync_moves else ()
         sync = {lead: await _sync_lateness(bench, lead / 1e3, sync_moves) for lead in leads}
         framing = bench.server.framing
-        channels = bench.server.model.channels
-        poll_s = bench.server.line.poll_exchange_s(channels)
+        plan = bench.server.poller.plan
+        full, light = plan.full_request, plan.light_request
+        # Polled as fast as the line allows, each poll goes out right behind the one before
+        # while that one's answer comes back: the out-going bytes alone set the pace.
+        full_max = 1 / framing.wire_time_s(full.total_bytes)
+        light_max = 1 / framing.wire_time_s(light.total_bytes)
         move_line = encode(GroupMove.from_pulses(bench.cal.check_joints(_poses(bench)[0]).pulses, time_ms=0))
 
-    request = encode(QueryPulses(channels)) + encode(QueryMoving())
-    link_max = 1 / poll_s
     move_wire_s = framing.wire_time_s(len(move_line) + len(encode(QueryMoving())) + 1)
     ms = 1e3
+    cell = f"state {CELL_STATE_HZ:g}/s"
     rows = [
-        _row("HandState rate", rate, "msg/s", f">= {RATE_GOAL:.0%} of the link maximum",
-             rate >= RATE_GOAL * link_max, link_max,
-             f"link maximum: one QP line for {len(channels)} servos + Q ({len(request)} bytes out, "
-             f"{len(channels) + 1} back) at {framing}; measured {rate / link_max:.0%}"),
+        _row("HandState rate", rate_moving, "msg/s", f">= {RATE_GOAL:.0%} of the link maximum",
+             rate_moving >= RATE_GOAL * full_max, full_max,
+             f"link maximum while a move runs: {full.pieces} QP lines of 2 servos + Q ({full.total_bytes} bytes out, "
+             f"{len(plan.channels) + 1} back) at {framing}, polls back to back, each answer back while the "
+             f"requests go out (the out-going bytes set the pace); measured {rate_moving / full_max:.0%}"),
+        _row("HandState rate at rest", rate_rest, "msg/s", None, None, light_max,
+             f"link maximum at rest: QP of one servo + Q ({light.total_bytes} bytes out, 2 back) at {framing}, "
+             "back to back"),
         _row("Zenoh echo from the server's loop (p50)", _p(echo, 50) * ms, "ms", None),
         _row("Zenoh echo from the server's loop (p99)", _p(echo, 99) * ms, "ms", None),
+        _row(f"move, {cell}: request -> handed to the port (p50)", _p(cell_port, 50) * ms, "ms", None),
+        _row(f"move, {cell}: request -> first byte on the line (p50)", _p(cell_wire, 50) * ms, "ms", None,
+             reference=_p(echo, 50) * ms, reference_is="Zenoh echo p50, same run"),
+        _row(f"move, {cell}: request -> first byte on the line (p99)", _p(cell_wire, 99) * ms, "ms",
+             f"<= {FIRST_BYTE_GOAL_MS} ms", _p(cell_wire, 99) * ms <= FIRST_BYTE_GOAL_MS,
+             _p(echo, 99) * ms, "Zenoh echo p99, same run"),
         _row("move: request -> handed to the port (p50)", _p(to_port, 50) * ms, "ms", None),
         _row("move: request -> handed to the port (p99)", _p(to_port, 99) * ms, "ms", None),
         _row("move: request -> first byte on the line (p50)", _p(to_wire, 50) * ms, "ms", None,
-             reference=_p(echo, 50) * ms, reference_is="Zenoh echo p50, same run"),
+             reference=_p(echo, 50) * ms, reference_is="Zenoh echo p50, same run (polling as fast as the line allows)"),
         _row("move: request -> first byte on the line (p99)", _p(to_wire, 99) * ms, "ms",
              f"<= {FIRST_BYTE_GOAL_MS} ms", _p(to_wire, 99) * ms <= FIRST_BYTE_GOAL_MS,
              _p(echo, 99) * ms, "Zenoh echo p99, same run"),

@@ -61,6 +61,14 @@ class ServoMove:
             object.__setattr__(self, "speed_us_per_s", speed)
 
 
+def _checked_servo(channel: int, pulse: int) -> ServoMove:
+    servo = object.__new__(ServoMove)
+    object.__setattr__(servo, "channel", channel)
+    object.__setattr__(servo, "pulse_us", pulse)
+    object.__setattr__(servo, "speed_us_per_s", None)
+    return servo
+
+
 @dataclass(frozen=True)
 class GroupMove:
     """`#a P.. #b P.. T<ms>`: every servo in it starts and ends together."""
@@ -89,8 +97,15 @@ class GroupMove:
     def from_pulses(cls, pulses: Mapping[int, int], time_ms: int | None = None,
                     speed_us_per_s: int | None = None) -> GroupMove:
         """A group move from `{channel: pulse}` (e.g. `HandCalibration.check_joints(...).pulses`)."""
-        return cls(tuple(ServoMove(channel, pulse, speed_us_per_s)
-                         for channel, pulse in pulses.items()), time_ms)
+        if speed_us_per_s is not None or not all(
+                type(channel) is int and type(pulse) is int and channel in CHANNELS
+                and (pulse == PULSE_OFF or PULSE_MIN_US <= pulse <= PULSE_MAX_US)
+                for channel, pulse in pulses.items()):
+            # Anything unusual gets ServoMove's own checks and their messages.
+            return cls(tuple(ServoMove(channel, pulse, speed_us_per_s) for channel, pulse in pulses.items()), time_ms)
+        # Plain valid ints, checked just above (every move request comes here): the
+        # servos are built without running the same checks again one by one.
+        return cls(tuple(_checked_servo(channel, pulse) for channel, pulse in pulses.items()), time_ms)
 
 
 @dataclass(frozen=True)

@@ -7,13 +7,18 @@ every write that changes the servos ends with one, and an unanswered `Q` is a ti
 Timeouts follow from the line: the bytes' wire time at the baud (three times over, the
 pty and the USB adapter add their own latency) plus a margin for the board.
 
-A poll is one exchange: one QP line for every servo and a `Q`, written together (17
-answer bytes). The line is full duplex and the board reads while it answers, taking lines back
-to back and answering them in order: so once the exchange holding the line has written
-its lines and only waits for its answer, a move or a STOP is written right behind them
-at once, and its writer reads its own answer next (the arbiter's `next` lane), after that
-answer. One move at a time is written behind the holder's (more in a burst queue in the
-arbiter as usual, where a STOP drops them); a STOP is written behind whatever is written.
+A poll is one exchange (see poll_request, poll_plan, poll_stream): at rest one QP and a
+Q, written together (6 or 7 bytes); otherwise short QP lines for every servo and a Q, each
+line handed to the port only when the previous one is nearly out on the wire; polled as
+fast as the line allows, the next poll goes out right behind the one before within the
+same exchange. The line is full duplex and the board reads while it answers, taking
+lines back to back and answering them in order: so once the exchange holding the line
+only waits for its answer, or is a poll still handing over its lines, a move or a STOP
+is written right behind what was handed over at once (a poll is cut there: its other
+lines and its Q never go out, nor any poll after it), and its writer reads its own
+answer next (the arbiter's `next` lane), after that answer. One move at a time is
+written behind the holder's (more in a burst queue in the arbiter as
+usual, where a STOP drops them); a STOP is written behind whatever is written.
 
 A STOP goes before any queued poll or move, and drops a move that waited for the line or
 held it for a synchronised start (`busy`, nothing sent): the line's STOP lane (see
@@ -35,13 +40,14 @@ from collections.abc import Awaitable, Callable
 from armhand.hand.protocol import (
     GroupMove,
     QueryMoving,
-    QueryPulses,
     QueryVersion,
     RemoteProtocolError,
     ReplyParser,
     StopServo,
     encode,
 )
+from armhand.hand.server.poll_request import PollRequest
+from armhand.hand.server.poll_stream import Follow, OnReading, PollStream
 from armhand.hand.server.start_window import StartWindow
 from armhand.runtime import Refused
 from armhand.runtime.device_link import ChangeHandler, DeviceLink, Handshake, NotConnected, StoppedFirst
@@ -77,18 +83,24 @@ class HandLine:
         self.starts = StartWindow()
         # The exchange holding the line has written its lines and waits for its answer.
         self._reading = False
+        # Polls handed over piece by piece, back to back when wanted (a command written
+        # behind cuts the one going out); also the estimate of the wire every write feeds.
+        self.stream = PollStream(framing)
         # Lines written behind the holder's whose writers have not had the line yet (they
         # read their answers next, in the order written).
         self._behind = 0
         # Loop time of the latest move or STOP handed to the port: a poll asked before it
         # says nothing of it.
         self.command_written_at = -math.inf
-        self._queries: dict[tuple[int, ...], bytes] = {}
         self._abandoned = 0  # reads given up (cancelled, e.g. at shutdown) so far
 
     @property
     def connected(self) -> bool:
         return self.link.connected
+
+    def close(self) -> None:
+        """Release the stream's timer (the poller's end)."""
+        self.stream.close()
 
     @property
     def fault(self) -> str | None:
@@ -102,11 +114,6 @@ class HandLine:
     def _answer_timeout(self, sent: int, expected: int) -> float:
         return self.answer_margin_s + 3 * self.framing.wire_time_s(sent + expected)
 
-    def poll_exchange_s(self, channels: tuple[int, ...]) -> float:
-        """The wire time of one poll: its request, then the answer to its last line (Q); the
-        QP answer goes out while the Q line arrives."""
-        return self.framing.wire_time_s(len(self._query_bytes(channels)) + len(channels) + 1 - len(b"Q\r"))
-
     # -- on a line already held (the handshake) --------------------------------------------
 
     async def version(self, link: SerialLink) -> str:
@@ -116,25 +123,13 @@ class HandLine:
         reply = await link.read_until(b"\r", timeout=timeout)
         return reply.decode("ascii", "replace").strip()
 
-    def _query_bytes(self, channels: tuple[int, ...]) -> bytes:
-        request = self._queries.get(channels)
-        if request is None:  # the same few channel sets every time: encoded once
-            request = self._queries[channels] = encode(QueryPulses(channels)) + encode(QueryMoving())
-        return request
-
-    async def query(self, link: SerialLink, channels: tuple[int, ...]) -> tuple[bool, dict[int, int]]:
-        """One `QP` line for `channels` and a `Q`, written together: (moving, channel -> pulse).
-        Q goes second so that its answer byte comes right behind the QP bytes: the whole
-        answer arrives together (one wake-up), not a lone byte first."""
-        request = self._query_bytes(channels)
+    async def query(self, link: SerialLink, request: PollRequest) -> tuple[bool | None, dict[int, int]]:
+        """`request` alone (see poll_request) on a line already held: (moving, channel -> pulse)."""
+        readings: list[tuple[bool | None, dict[int, int]]] = []
         link.discard_input()  # late bytes of an exchange that timed out are not this reply
-        link.write(request)
-        n = len(channels)
-        answer = await self._read_answer(link, n + 1, self._answer_timeout(len(request), n + 1))
-        # Read here rather than through a ReplyParser: this runs 100 times a second at rest.
-        if answer[n] not in b".+":
-            raise RemoteProtocolError(f"Q answered {answer[n:]!r}, expected b'.' or b'+'")
-        return answer[n] == ord("+"), {channel: value * 10 for channel, value in zip(channels, answer, strict=False)}
+        await self.stream.run(link, request, read=self._read_answer, timeout=self._answer_timeout,
+                              on_reading=lambda _request, _at, moving, pulses: readings.append((moving, pulses)))
+        return readings[0] if readings else (None, {})
 
     async def _read_answer(self, link: SerialLink, n: int, timeout: float) -> bytes:
         self._reading = True
@@ -148,21 +143,32 @@ class HandLine:
 
     # -- exchanges of their own ---------------------------------------------------------------
 
-    async def poll(self, channels: tuple[int, ...]) -> tuple[bool, dict[int, int]]:
-        """One state exchange (QP for `channels`, then `Q`); commands waiting for the line go first."""
+    async def poll(self, first: PollRequest, on_reading: OnReading, follow: Follow | None = None) -> None:
+        """State exchanges: `first`, and as long as `follow` gives more and no command waits,
+        the next poll right behind each (see poll_stream); each reading to `on_reading`.
+        Commands waiting for the line go first."""
 
-        async def talk(link: SerialLink) -> tuple[bool, dict[int, int]]:
-            return await self.query(link, channels)
+        def more(at: float) -> PollRequest | None:
+            arbiter = self.link.arbiter
+            if follow is None or self._behind or arbiter.commands_waiting or arbiter.stop_pending:
+                return None
+            return follow(at)
 
-        return await self.link.exchange(talk, poll=True)
+        async def talk(link: SerialLink) -> None:
+            link.discard_input()  # late bytes of an exchange that timed out are not this reply
+            await self.stream.run(link, first, read=self._read_answer, timeout=self._answer_timeout,
+                                  on_reading=on_reading, follow=more)
+
+        await self.link.exchange(talk, poll=True)
 
     def _may_write_behind(self, *, stop: bool) -> bool:
-        """A move goes right behind an exchange that only waits for its answer, if nothing
-        else is behind it yet (moves in a burst queue, so that a STOP can still drop them);
-        a STOP goes behind whatever is written."""
+        """A move goes right behind an exchange that only waits for its answer, or a poll
+        still handing over its lines, if nothing else is behind it yet (moves in a burst
+        queue, so that a STOP can still drop them); a STOP goes behind whatever is written."""
         if not self.link.connected:
             return False
-        return self._reading or self._behind > 0 if stop else self._reading and self._behind == 0
+        open_to_behind = self._reading or self.stream.writing is not None
+        return open_to_behind or self._behind > 0 if stop else open_to_behind and self._behind == 0
 
     async def send_move(self, move: GroupMove, start_at: float | None = None) -> bool:
         """Write `move` (at `start_at`, holding the line until then) with its `Q`; whether the
@@ -220,8 +226,10 @@ class HandLine:
     async def _written_behind(self, line: bytes, parser: ReplyParser, what: str, *, stop: bool) -> bool:
         """Write `line` now, behind the holder's, and read its `Q` answer right after the
         holder's answer."""
+        self.stream.cut()
         try:
             self.link.write_now(line)
+            self.stream.handed_over(len(line))
         except NotConnected as error:
             raise Refused("not_ready", f"the SSC-32 is not connected ({error}); nothing was sent") from None
         self._behind += 1
@@ -257,7 +265,7 @@ class HandLine:
             if before_write is not None:
                 await before_write()  # holding the line
             link.discard_input()  # late bytes of an exchange that timed out are not this reply
-            link.write(line)
+            self.stream.write(link, line)
             self.command_written_at = asyncio.get_running_loop().time()
             answer = await self._read_answer(link, 1, self._answer_timeout(len(line), 1))
             return parser.feed(answer)[0].moving

@@ -5,6 +5,10 @@ the `done` / `error` that end one).
 A joint's reported angle is its commanded target once QP (10 us resolution) agrees with it,
 and the QP value otherwise, so a finished move reads back exactly what was asked.
 
+At rest a poll reads one servo (see poll_plan): the others show their last reading, which
+the open-loop board cannot have changed without a command from this server or a reset
+(which that poll would have seen).
+
 A servo has no known position while the SSC-32 answers QP 0 for it: never commanded since
 power-up, or switched off with P0. The board then ignores the time of the servo's next
 move and the servo jumps. The set is read from QP at the handshake and at every poll (a
@@ -65,9 +69,10 @@ class HandModel:
         self._set_moving(moving, None)
 
     def polled(self, asked_at: float, moving: bool, pulses: dict[int, int], *, superseded: bool = False) -> None:
-        """A poll's reading; `superseded`: a move or STOP went out after it was asked (its
+        """A poll's reading of some or all channels (the others keep their last reading, see
+        poll_plan); `superseded`: a move or STOP went out after it was asked (its
         acknowledgement may not be in the model yet), so its Q says nothing of that."""
-        self.pulses = pulses
+        self.pulses = {**self.pulses, **pulses}
         fresh = asked_at > self.last_move_sent and not superseded
         for channel, pulse in pulses.items():
             if pulse > 0:

@@ -18,6 +18,7 @@ or `await sim.run()` to serve until cancelled.
 from __future__ import annotations
 
 import asyncio
+import itertools
 import logging
 import os
 import time
@@ -25,6 +26,7 @@ from collections import deque
 from collections.abc import Mapping
 
 from armhand.hand.calibration_file import default_calibration
+from armhand.hand.precise_timer import PreciseTimer
 from armhand.hand.simulator.incoming_wire import IncomingWire, LineStart
 from armhand.hand.simulator.model import DEFAULT_VERSION, Ssc32Model
 from armhand.hand.simulator.parser import SimLine, Ssc32LineReader
@@ -37,6 +39,9 @@ __all__ = ["SSC32_BAUD_RATES", "Ssc32Simulator"]
 SSC32_BAUD_RATES = (2400, 9600, 38400, 115200)  # the board's jumper settings
 _HISTORY = 1000  # lines kept for inspection; bounded so a long run does not grow forever
 _BAUD_CHECK_S = 1.0  # how often the driver's baud setting is looked at (a syscall)
+# Lines arriving within this many characters of each other are handed to the board together
+# (one timer, one answer burst: a wake-up less here and in the driver for every poll).
+_MERGE_CHARS = 3
 
 _log = logging.getLogger(__name__)
 
@@ -66,7 +71,11 @@ class Ssc32Simulator(FaultSwitches):
         # The pty delivers raw; the line's timing is this simulator's own (one moment a line).
         self._pace_input = pace_input
         self._wire = IncomingWire(self.framing.char_time_s)
-        self._link = PtyLink(self.framing, self._from_pty, link_path=link_path, pace_input=False)
+        # Both directions timed to the microsecond (see precise_timer): the loop's own timers
+        # run up to 1 ms late, a board answering that late would be slower than the real one.
+        self._output_timer = PreciseTimer()
+        self._link = PtyLink(self.framing, self._from_pty, link_path=link_path, pace_input=False,
+                             call_at=self._output_timer.call_at)
         self._loop: asyncio.AbstractEventLoop | None = None
         self.received_lines: deque[SimLine] = deque(maxlen=_HISTORY)
         # Where each line began on the (simulated) wire, in order: benchmarks time the first
@@ -77,7 +86,8 @@ class Ssc32Simulator(FaultSwitches):
         self._baud_checked_at = -_BAUD_CHECK_S
         # Pieces of lines on their way over the (simulated) wire: (when arrived, bytes).
         self._incoming: deque[tuple[float, bytes]] = deque()
-        self._incoming_timer: asyncio.TimerHandle | None = None
+        self._incoming_timer: PreciseTimer | None = None
+        self._incoming_clock = PreciseTimer()
         self._arrival: float | None = None  # when the bytes being handed over arrived
         self._answers: list[bytes] | None = None  # answers of the pieces being handed over
 
@@ -104,6 +114,8 @@ class Ssc32Simulator(FaultSwitches):
             self._incoming_timer.cancel()
             self._incoming_timer = None
         await self._link.close()
+        self._incoming_clock.close()
+        self._output_timer.close()
 
     async def run(self) -> None:
         """Serve until cancelled; closes the pty on the way out."""
@@ -187,8 +199,18 @@ class Ssc32Simulator(FaultSwitches):
         self._schedule_incoming()
 
     def _schedule_incoming(self) -> None:
+        """One timer for the lines due together: a line followed within `_MERGE_CHARS`
+        characters by the next waits for it (a QP line and the Q behind it), so their answers
+        leave in one write, the first one at most that late and never early; each line still
+        acts at its own moment (see _deliver_due)."""
         if self._incoming_timer is None and self._incoming and self._loop is not None:
-            self._incoming_timer = self._loop.call_at(self._incoming[0][0], self._deliver_due)
+            window = _MERGE_CHARS * self.framing.char_time_s
+            when = self._incoming[0][0]
+            for due, _piece in itertools.islice(self._incoming, 1, None):
+                if due - when > window:
+                    break
+                when = due
+            self._incoming_timer = self._incoming_clock.call_at(when, self._deliver_due)
 
     def _deliver_due(self) -> None:
         """Every piece that has arrived by now, in order, in one go: the answers of lines
