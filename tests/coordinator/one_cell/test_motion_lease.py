@@ -62,14 +62,22 @@ async def _wait(predicate, timeout: float) -> None:
             await asyncio.sleep(0.01)
 
 
-async def test_gating_while_a_lease_is_held_and_open_without_one(cell: SimulatedCellHarness):
+async def _both_at_first_poses(cell: SimulatedCellHarness):
+    """The cell ready, the arm at FAR[0] and the hand at the first shape, both stopped,
+    moved by the harness's client (nobody holds a lease): (that client, the hand shapes)."""
     await _ready(cell)
     b = cell.client
     shapes = await _hand_poses(cell)
-    # (1) nobody holds a lease: moves work as ever.
     await b.arm.mvj(FAR[0], mode="wait")
     await b.hand.move(shapes[0], ms=300, mode="wait")
     await b.arm.wait_stop()
+    await b.hand.wait_stop()  # a move `now` after this would be refused busy while it still moved
+    return b, shapes
+
+
+async def test_gating_while_a_lease_is_held_and_open_without_one(cell: SimulatedCellHarness):
+    # (1) nobody holds a lease: moves work as ever.
+    b, shapes = await _both_at_first_poses(cell)
 
     a = await _second_client(cell, "client-a")
     try:
@@ -102,13 +110,7 @@ async def test_gating_while_a_lease_is_held_and_open_without_one(cell: Simulated
 
 
 async def test_holder_vanishing_mid_move_stops_both_devices_and_frees_the_lease(cell: SimulatedCellHarness):
-    await _ready(cell)
-    b = cell.client
-    shapes = await _hand_poses(cell)
-    await b.arm.mvj(FAR[0], mode="wait")
-    await b.hand.move(shapes[0], ms=300, mode="wait")
-    await b.arm.wait_stop()
-    await b.hand.wait_stop()  # A's move below is `now`: a hand still moving would refuse it busy
+    b, shapes = await _both_at_first_poses(cell)
     events: list[dict] = []
     subscriptions = [device.subscribe(lambda e: events.append(e) if e.get("kind") == "lease" else None, events=True)
                      for device in (b.arm, b.hand)]
