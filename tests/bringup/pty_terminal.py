@@ -18,8 +18,12 @@ import termios
 CLI = [sys.executable, "-m", "armhand.client.cli.main"]
 # The program's own session, with the pty as its controlling terminal (as a shell gives it),
 # so Ctrl-C typed into the pty interrupts it; set in the child, not by a preexec hook (this
-# process has Zenoh's threads).
-_CONTROLLING = ("import fcntl, os, sys, termios; fcntl.ioctl(0, termios.TIOCSCTTY, 0); "
+# process has Zenoh's threads). Like a shell, the child starts the program with SIGINT at
+# its default and unblocked: a disposition or mask this test process was left with (it runs
+# many tests and libraries) is inherited through exec and would make Ctrl-C do nothing.
+_CONTROLLING = ("import fcntl, os, signal, sys, termios; fcntl.ioctl(0, termios.TIOCSCTTY, 0); "
+                "signal.signal(signal.SIGINT, signal.SIG_DFL); "
+                "signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT}); "
                 "os.execvp(sys.argv[1], sys.argv[1:])")
 _ANSI = re.compile(rb"\x1b\[[0-9;?]*[A-Za-z]")
 
@@ -96,13 +100,26 @@ class PtyTerminal:
 
     async def exit_code(self, timeout: float = 30.0) -> int:
         assert self.process is not None
-        code = await asyncio.to_thread(self.process.wait, timeout)
+        try:
+            code = await asyncio.to_thread(self.process.wait, timeout)
+        except subprocess.TimeoutExpired:
+            raise AssertionError(f"the program did not end within {timeout} s ({self._signals()}):\n"
+                                 f"{self.tail()}") from None
         # What it printed last is still on its way through the pty.
         async with asyncio.timeout(timeout):
             while not self._eof:
                 self._changed.clear()
                 await self._changed.wait()
         return code
+
+    def _signals(self) -> str:
+        """The program's signal masks as the kernel has them (why a Ctrl-C did nothing)."""
+        assert self.process is not None
+        try:
+            with open(f"/proc/{self.process.pid}/status") as status:
+                return ", ".join(line.strip() for line in status if line.startswith(("SigBlk", "SigIgn", "SigCgt")))
+        except OSError as error:
+            return f"no status: {error}"
 
     def tail(self, characters: int = 3000) -> str:
         return self.screen[-characters:].replace("\r", "\n")
