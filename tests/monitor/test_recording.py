@@ -13,25 +13,13 @@ from armhand.client.monitor import entity_paths as paths
 from armhand.kinematics import ArmHand, matrix_to_xyzabc, transform_error, xyzabc_to_matrix
 from tests.monitor.monitor_harness import monitored, wait_until
 from tests.monitor.recording import Recording, compose, latest_at
+from tests.monitor.trajectories import arm_trajectory, hand_trajectory
 
 pytestmark = pytest.mark.timeout(60)
 
 CELL = ArmHand()
 ARM_STATES = 40
 HAND_STATES = 120
-
-
-def arm_trajectory(n: int) -> np.ndarray:
-    """Joints moving along a smooth path inside the limits."""
-    s = np.linspace(0.0, 1.0, n)[:, None]
-    start, end = np.array([-30.0, 10.0, 80.0, -40.0, 20.0, -90.0]), np.array([40.0, 50.0, 130.0, 50.0, 80.0, 120.0])
-    return start + (end - start) * (3 * s**2 - 2 * s**3)
-
-
-def hand_trajectory(n: int) -> np.ndarray:
-    lo, hi = CELL.hand.lower, CELL.hand.upper
-    s = np.linspace(0.1, 0.9, n)[:, None, None]
-    return lo + (hi - lo) * s
 
 
 async def test_states_events_and_vision_land_in_the_recording(tmp_path, zenoh_endpoint):

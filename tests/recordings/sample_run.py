@@ -10,13 +10,13 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import msgspec
-import numpy as np
 
 from armhand.kinematics import ArmHand, matrix_to_xyzabc
 from armhand.schemas.arm import ArmState
 from armhand.schemas.events import Event
 from armhand.schemas.hand import HandState
 from tests.monitor.monitor_harness import PREFIX, monitored, wait_until
+from tests.monitor.trajectories import arm_trajectory, hand_trajectory
 
 ARM_STATES = 30
 HAND_STATES = 60
@@ -34,17 +34,6 @@ class SampleRun:
     hand: list[HandState] = field(default_factory=list)
     events: list[tuple[str, Event]] = field(default_factory=list)  # (publisher, event)
     messages: int = 0  # every message published
-
-
-def arm_trajectory(n: int) -> np.ndarray:
-    s = np.linspace(0.0, 1.0, n)[:, None]
-    start, end = np.array([-30.0, 10.0, 80.0, -40.0, 20.0, -90.0]), np.array([40.0, 50.0, 130.0, 50.0, 80.0, 120.0])
-    return start + (end - start) * (3 * s**2 - 2 * s**3)
-
-
-def hand_trajectory(n: int) -> np.ndarray:
-    lo, hi = CELL.hand.lower, CELL.hand.upper
-    return lo + (hi - lo) * np.linspace(0.1, 0.9, n)[:, None, None]
 
 
 async def record_sample_run(directory: Path, endpoint: str) -> SampleRun:
