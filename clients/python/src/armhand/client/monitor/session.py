@@ -10,7 +10,6 @@ from __future__ import annotations
 import argparse
 import asyncio
 import logging
-import signal
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -30,6 +29,7 @@ from armhand.client.monitor.vision_logging import VisionLogger
 from armhand.kinematics import RV2A, ArmDescription, HandDescription
 from armhand.kinematics.envelope import Envelope, read_envelope
 from armhand.runtime import Node
+from armhand.runtime.stop_signals import set_on_stop_signals
 from armhand.runtime.zenoh_config import config_from_args, keys_from_args
 
 APPLICATION_ID = "armhand"
@@ -99,15 +99,8 @@ async def monitor_cell(rec: rr.RecordingStream, args: argparse.Namespace, settin
     """Log the cell into `rec` until `stop` is set or `args.duration` has passed (SIGINT and
     SIGTERM set `stop`). `started(pipeline)` is called once the subscriptions are declared.
     Returns the pipeline, whose `stats` say what arrived."""
-    loop = asyncio.get_running_loop()
     stop = stop or asyncio.Event()
-    handled = []
-    for signum in (signal.SIGINT, signal.SIGTERM):
-        try:
-            loop.add_signal_handler(signum, stop.set)
-            handled.append(signum)
-        except (RuntimeError, ValueError):  # not the main thread (tests, embedding): the caller stops us
-            pass
+    remove_signal_handlers = set_on_stop_signals(stop)
     arm_description = ArmDescription.from_file(settings.arm_description) if settings.arm_description else None
     hand_description = HandDescription.from_file(settings.hand_description) if settings.hand_description else None
     model = build_cell_model(arm_description, hand_description)
@@ -149,6 +142,5 @@ async def monitor_cell(rec: rr.RecordingStream, args: argparse.Namespace, settin
             _log.warning(
                 "a viewer did not take everything within %.0f s (%s); files are complete", FLUSH_TIMEOUT_S, error
             )
-        for signum in handled:
-            loop.remove_signal_handler(signum)
+        remove_signal_handlers()
     return pipeline

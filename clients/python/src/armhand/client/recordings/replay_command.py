@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import argparse
 import asyncio
-import signal
 import sys
 import time
 from pathlib import Path
@@ -113,18 +112,12 @@ async def _replay(args: argparse.Namespace, prefix: str, recording, messages) ->
     from armhand.client.cli import exit_codes
     from armhand.client.recordings.replay import RawPublishers, ReplayProgress, replay, wait_for_subscribers
     from armhand.runtime import Node
+    from armhand.runtime.stop_signals import set_on_stop_signals
     from armhand.runtime.zenoh_config import config_from_args
     from armhand.schemas import KeySpace
 
-    loop = asyncio.get_running_loop()
     stop = asyncio.Event()
-    handled = []
-    for signum in (signal.SIGINT, signal.SIGTERM):
-        try:
-            loop.add_signal_handler(signum, stop.set)
-            handled.append(signum)
-        except (RuntimeError, ValueError):  # not the main thread (embedded, tests): the caller stops us
-            pass
+    remove_signal_handlers = set_on_stop_signals(stop)
     progress = ReplayProgress()
     node: Node | None = None
     publishers: RawPublishers | None = None
@@ -149,8 +142,7 @@ async def _replay(args: argparse.Namespace, prefix: str, recording, messages) ->
             publishers.undeclare()
         if node is not None:
             node.close()
-        for signum in handled:
-            loop.remove_signal_handler(signum)
+        remove_signal_handlers()
     print(_progress_line(progress, recording.duration_s, len(messages), final=True), file=sys.stderr, flush=True)
     return exit_codes.OK
 
