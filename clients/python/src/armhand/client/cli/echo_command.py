@@ -22,11 +22,9 @@ from armhand.client.cli.key_watch import (
     positive_int,
     seconds,
     wants_json,
-    watched_keys,
 )
-from armhand.client.cli.watch_session import open_watching
+from armhand.client.cli.watch_session import open_watching, watch_target
 from armhand.client.key_messages import Decoded, decode_payload, json_line
-from armhand.runtime import logs
 from armhand.runtime.get_replies import all_replies
 from armhand.schemas import KeySpace
 
@@ -83,12 +81,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    logs.configure(args.log_level)
-    try:
-        keys, key_expr = watched_keys(args)
-    except ValueError as error:
-        print(f"armhand echo: {error}", file=sys.stderr)
-        return exit_codes.USAGE
+    target = watch_target(args, "echo")
+    if isinstance(target, int):
+        return target
+    keys, key_expr = target
     show = Shower(args, keys, json_output=wants_json(args, sys.stdout))
     return asyncio.run(_get(args, key_expr, show) if args.get else _subscribe(args, key_expr, show))
 

@@ -18,12 +18,10 @@ from armhand.client.cli.key_watch import (
     positive_int,
     seconds,
     wants_json,
-    watched_keys,
 )
-from armhand.client.cli.watch_session import open_watching
+from armhand.client.cli.watch_session import open_watching, watch_target
 from armhand.client.key_messages import json_line
 from armhand.client.key_rates import Rates, report_line
-from armhand.runtime import logs
 from armhand.schemas import KeySpace
 
 HELP = "rate, gaps and age of the messages on a key expression"
@@ -66,12 +64,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    logs.configure(args.log_level)
-    try:
-        keys, key_expr = watched_keys(args)
-    except ValueError as error:
-        print(f"armhand hz: {error}", file=sys.stderr)
-        return exit_codes.USAGE
+    target = watch_target(args, "hz")
+    if isinstance(target, int):
+        return target
+    keys, key_expr = target
     return asyncio.run(_run(args, keys, key_expr, wants_json(args, sys.stdout)))
 
 

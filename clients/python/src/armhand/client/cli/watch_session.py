@@ -11,9 +11,21 @@ import sys
 import zenoh
 
 from armhand.client.cli import exit_codes
-from armhand.runtime import Node
+from armhand.client.cli.key_watch import watched_keys
+from armhand.runtime import Node, logs
 from armhand.runtime.zenoh_config import config_from_args
 from armhand.schemas import KeySpace
+
+
+def watch_target(args: argparse.Namespace, command: str) -> tuple[KeySpace, str] | int:
+    """Logging set up, then the key space and key expression the command watches; or the
+    usage exit status after saying on stderr what is wrong with KEYEXPR."""
+    logs.configure(args.log_level)
+    try:
+        return watched_keys(args)
+    except ValueError as error:
+        print(f"armhand {command}: {error}", file=sys.stderr)
+        return exit_codes.USAGE
 
 
 def without_source(error: BaseException) -> str:
